@@ -1,0 +1,175 @@
+"""The report's tasks as plain data, shared by the environments and the planner.
+
+Neither gymnasium nor casadi is imported here: ``envs`` (reward) and ``trajopt`` (cost)
+both read the same weights, so the environment's return and the planner's cost are the
+same quadratic goal cost of the report (its Results chapter):
+
+    J = (x(t_f) - x_goal)^T H (x(t_f) - x_goal) + ∫_0^t_f (x(t) - x_goal)^T Q (x(t) - x_goal) dt
+
+with x = (q, v) in MuJoCo's qpos/qvel order, plus an optional control-effort term
+``r_effort * Σ (u_i / s_i)²`` with ``s_i`` the half-width of actuator i's control range.
+
+Heights: ``initial_height`` is the clearance of the foot (sphere bottom) above the floor
+at t = 0, in m. All positions in m, angles in rad.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from assets import ROBOTS
+
+
+@dataclass(frozen=True)
+class Task:
+    """One task of one robot.
+
+    Attributes:
+        robot: robot name (``planar_hopper``, ``hopper3d``, ``biped``).
+        name: task name.
+        q_start: (nq,) start configuration with the foot/feet at ``default_height`` clearance.
+        q_stand: (nq,) standing configuration at the origin (base x, y = 0); the goal state is
+            this shifted by the goal in x (and y), with zero velocity.
+        goal: default goal of the base, (1,) x for planar robots or (2,) x, y for hopper3d, m.
+        goal_dofs: indices of the qpos entries the goal sets (rootx[, rooty]).
+        height_dof: index of the base-height slide (rootz).
+        default_height: default foot clearance at t = 0, m.
+        foot_clearance_at_zero: foot clearance when rootz = 0 in ``q_start`` (so that
+            rootz = height - foot_clearance_at_zero), m.
+        duration: default horizon, s.
+        nodes: default number of transcription nodes.
+        q_weight, v_weight: diagonal of Q for positions and velocities, (nq,), (nv,).
+        terminal_scale: H = terminal_scale * Q.
+        r_effort: weight of the normalised control effort (per second).
+        goal_range: allowed goal distance per goal axis (min, max), m.
+    """
+
+    robot: str
+    name: str
+    q_start: tuple
+    q_stand: tuple
+    goal: tuple
+    goal_dofs: tuple
+    height_dof: int
+    default_height: float
+    foot_clearance_at_zero: float
+    duration: float
+    nodes: int
+    q_weight: tuple
+    v_weight: tuple
+    terminal_scale: float = 50.0
+    r_effort: float = 1e-3
+    goal_range: tuple = (-2.0, 2.0)
+    extra: dict = field(default_factory=dict)
+
+    # ----------------------------------------------------------------- derived
+    @property
+    def nq(self) -> int:
+        return len(self.q_start)
+
+    def initial_state(self, height: float | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """(q0, v0) for a start with the foot ``height`` m above the floor (default task height)."""
+        h = self.default_height if height is None else float(height)
+        if not np.isfinite(h) or h < 0.0 or h > 1.0:
+            raise ValueError(f"initial height {height!r} m is outside the allowed range [0, 1] m")
+        q0 = np.array(self.q_start, dtype=float)
+        q0[self.height_dof] = h - self.foot_clearance_at_zero
+        return q0, np.zeros(self.nq)
+
+    def goal_state(self, goal=None) -> np.ndarray:
+        """(nq + nv,) goal state: standing still at the goal base position."""
+        g = self.check_goal(goal)
+        q = np.array(self.q_stand, dtype=float)
+        for dof, value in zip(self.goal_dofs, g):
+            q[dof] = value
+        return np.concatenate([q, np.zeros(self.nq)])
+
+    def check_goal(self, goal=None) -> np.ndarray:
+        """The goal as a (len(goal_dofs),) array; a clear ValueError if it is malformed."""
+        g = np.array(self.goal if goal is None else goal, dtype=float).reshape(-1)
+        if g.shape != (len(self.goal_dofs),):
+            raise ValueError(
+                f"goal for {self.robot}/{self.name} must have {len(self.goal_dofs)} value(s) "
+                f"({', '.join(['x', 'y'][: len(self.goal_dofs)])}), got {g.size}")
+        if not np.all(np.isfinite(g)):
+            raise ValueError(f"goal must be finite numbers, got {g.tolist()}")
+        lo, hi = self.goal_range
+        if np.any(g < lo) or np.any(g > hi):
+            raise ValueError(f"goal {g.tolist()} m is out of reach; allowed per axis: [{lo}, {hi}] m")
+        return g
+
+    def Q(self) -> np.ndarray:
+        """(nq + nv,) diagonal of the running weight Q."""
+        return np.concatenate([self.q_weight, self.v_weight]).astype(float)
+
+    def H(self) -> np.ndarray:
+        """(nq + nv,) diagonal of the terminal weight H."""
+        return self.terminal_scale * self.Q()
+
+    def running_cost(self, x: np.ndarray, goal=None) -> np.ndarray:
+        """(x - x_goal)^T Q (x - x_goal) for x of shape (..., nq + nv)."""
+        e = np.asarray(x, dtype=float) - self.goal_state(goal)
+        return np.sum(self.Q() * e * e, axis=-1)
+
+
+# Hopper: torso origin is the hip; foot sphere centre 0.5 + r below it, radius 0.02.
+_HOPPER_LEG = 0.52
+_PLANAR_HOPPER = Task(
+    robot="planar_hopper", name="hop_forward",
+    #        rootx rootz rooty hip  leg
+    q_start=(0.0, 0.0, 0.0, 0.0, 0.0),
+    q_stand=(0.0, _HOPPER_LEG - 0.002, 0.0, 0.0, 0.0),
+    goal=(1.0,), goal_dofs=(0,), height_dof=1,
+    default_height=0.25, foot_clearance_at_zero=-_HOPPER_LEG,
+    duration=2.0, nodes=50,
+    q_weight=(10.0, 10.0, 2.0, 0.2, 0.2),
+    v_weight=(0.2, 0.2, 0.05, 0.01, 0.01),
+    goal_range=(-2.0, 2.0),
+)
+
+_HOPPER3D = Task(
+    robot="hopper3d", name="hop_diagonal",
+    #        x    y    z    roll pitch yaw  hx   hy   hz   leg
+    q_start=(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0),
+    q_stand=(0.0, 0.0, _HOPPER_LEG - 0.002, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0),
+    goal=(0.5, 0.5), goal_dofs=(0, 1), height_dof=2,
+    default_height=0.25, foot_clearance_at_zero=-_HOPPER_LEG,
+    duration=2.0, nodes=50,
+    q_weight=(10.0, 10.0, 10.0, 2.0, 2.0, 2.0, 0.2, 0.2, 0.2, 0.2),
+    v_weight=(0.2, 0.2, 0.2, 0.05, 0.05, 0.05, 0.01, 0.01, 0.01, 0.01),
+    goal_range=(-1.5, 1.5),
+)
+
+# Biped: hips 0.1 m below the torso origin, thigh and shin 0.4 m, foot radius 0.02.
+_BIPED_STRAIGHT = 0.1 + 0.8 + 0.02
+_BIPED = Task(
+    robot="biped", name="step_forward",
+    #        rootx rootz rooty lhip lknee rhip rknee
+    q_start=(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0),
+    q_stand=(0.0, 0.88, 0.0, 0.2, 0.4, -0.2, 0.4),
+    goal=(1.0,), goal_dofs=(0,), height_dof=1,
+    default_height=0.1, foot_clearance_at_zero=-_BIPED_STRAIGHT,
+    duration=2.0, nodes=50,
+    q_weight=(10.0, 10.0, 5.0, 0.05, 0.05, 0.05, 0.05),
+    v_weight=(0.2, 0.2, 0.1, 0.01, 0.01, 0.01, 0.01),
+    goal_range=(-2.0, 2.0),
+)
+
+TASKS: dict[str, dict[str, Task]] = {
+    "planar_hopper": {"hop_forward": _PLANAR_HOPPER},
+    "hopper3d": {"hop_diagonal": _HOPPER3D},
+    "biped": {"step_forward": _BIPED},
+}
+assert set(TASKS) == set(ROBOTS)
+
+
+def get_task(robot: str, task: str | None = None) -> Task:
+    """The task ``task`` of ``robot`` (its only/default task when ``task`` is None)."""
+    if robot not in TASKS:
+        raise ValueError(f"unknown robot {robot!r}; allowed: {', '.join(TASKS)}")
+    if task is None:
+        return next(iter(TASKS[robot].values()))
+    if task not in TASKS[robot]:
+        raise ValueError(f"unknown task {task!r} for {robot}; allowed: {', '.join(TASKS[robot])}")
+    return TASKS[robot][task]
