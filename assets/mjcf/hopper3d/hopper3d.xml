@@ -12,6 +12,8 @@
   <custom>
     <numeric name="soft_contact" data="20 20000 0.05"/>
     <numeric name="stop_blend" data="2000"/>
+    <!-- planner stop spring-damper beyond the leg range: k_stop [N/m], b_stop [N s/m] -->
+    <numeric name="stop_spring" data="20000 150"/>
   </custom>
 
   <default>
@@ -35,7 +37,7 @@
       </default>
       <default class="series_spring">
         <joint damping="40" armature="0.01" limited="true" range="-0.12 0.05"
-          solreflimit="-100000 -500"/>
+          solreflimit="0.005 1"/>
       </default>
     </default>
   </default>

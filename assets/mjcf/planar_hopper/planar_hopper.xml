@@ -3,8 +3,8 @@
   Base: slide x, slide z, hinge pitch on the torso. Actuated hip hinge to the leg.
   The prismatic leg is driven through a series spring: a position actuator with
   kp = k_l gives the leg force k_l (u - r), u being the motor position (the control).
-  The leg stroke ends at a mechanical stop (joint range; its stiffness and damping
-  are the negative solreflimit pair, read by the planner's smooth stop model).
+  The leg stroke ends at a mechanical stop: a joint range in MuJoCo (stiff solreflimit);
+  the planner models it by the report's smooth spring-damper blend (custom numerics).
   All numbers are documented in README.md beside this file.
 -->
 <mujoco model="planar_hopper">
@@ -14,8 +14,10 @@
   <custom>
     <!-- planner soft contact (report): f0 [N], kappa [N/m], upsilon_hat [m/s] -->
     <numeric name="soft_contact" data="20 20000 0.05"/>
-    <!-- planner smooth mechanical stop: blend sharpness kappa [1/m or 1/rad] -->
+    <!-- planner smooth mechanical stop (report eq. F_k,smooth): blend sharpness kappa [1/m] -->
     <numeric name="stop_blend" data="2000"/>
+    <!-- planner stop spring-damper beyond the leg range: k_stop [N/m], b_stop [N s/m] -->
+    <numeric name="stop_spring" data="20000 150"/>
   </custom>
 
   <default>
@@ -39,7 +41,7 @@
       </default>
       <default class="series_spring">
         <joint damping="40" armature="0.01" limited="true" range="-0.12 0.05"
-          solreflimit="-100000 -500"/>
+          solreflimit="0.005 1"/>
       </default>
     </default>
   </default>
