@@ -12,7 +12,6 @@
 
   <custom>
     <numeric name="soft_contact" data="20 40000 0.05"/>
-    <numeric name="stop_blend" data="2000"/>
   </custom>
 
   <default>

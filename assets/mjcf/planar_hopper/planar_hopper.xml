@@ -18,6 +18,8 @@
     <numeric name="stop_blend" data="2000"/>
     <!-- planner stop spring-damper beyond the leg range: k_stop [N/m], b_stop [N s/m] -->
     <numeric name="stop_spring" data="20000 150"/>
+    <!-- joints whose range ends are mechanical stops in the planner (others: state bounds) -->
+    <text name="stop_joints" data="leg"/>
   </custom>
 
   <default>
