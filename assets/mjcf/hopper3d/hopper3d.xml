@@ -50,9 +50,11 @@
       <joint name="rootx" type="slide" axis="1 0 0"/>
       <joint name="rooty" type="slide" axis="0 1 0"/>
       <joint name="rootz" type="slide" axis="0 0 1"/>
-      <joint name="roll" type="hinge" axis="1 0 0"/>
-      <joint name="pitch" type="hinge" axis="0 1 0"/>
-      <joint name="yaw" type="hinge" axis="0 0 1"/>
+      <!-- roll-pitch-yaw hinges lock at pitch = ±pi/2 (roll and yaw axes align, M singular);
+        a small armature keeps M regular there (0 warnings under random controls) -->
+      <joint name="roll" type="hinge" axis="1 0 0" armature="0.001"/>
+      <joint name="pitch" type="hinge" axis="0 1 0" armature="0.001"/>
+      <joint name="yaw" type="hinge" axis="0 0 1" armature="0.001"/>
       <inertial pos="0 0 0" mass="5" diaginertia="0.02773 0.02773 0.04167"/>
       <geom name="torso" class="visual" type="box" size="0.1 0.1 0.06"/>
       <geom name="torso_collision" class="collision" type="box" size="0.1 0.1 0.06"/>
