@@ -1,0 +1,322 @@
+"""Simulator contact variants: how the environments' MuJoCo model touches the ground.
+
+One class per variant, chosen by name from :data:`SIM_CONTACTS` (see DESIGN.md, "simulator
+contact variants"). A variant is applied to a freshly loaded ``mujoco.MjModel`` by
+:meth:`ContactVariant.configure`; variants whose forces MuJoCo does not compute itself
+(``external = True``) also set ``data.xfrc_applied`` / ``data.qfrc_applied`` in
+:meth:`ContactVariant.apply`, which the environment calls before *every* physics step, between
+``mj_step1`` and ``mj_step2`` (so the force uses the positions and velocities of that very step).
+
+=====================  ========================================================================
+name                   what it changes
+=====================  ========================================================================
+``mujoco``             nothing: the MJCF as it is (soft constraint contact, pyramidal cone)
+``mujoco_stiff``       floor and foot geoms ``solref = (0.005, 1)`` (time constant 5 ms)
+``mujoco_soft``        floor and foot geoms ``solref = (0.05, 1)`` (time constant 50 ms)
+``mujoco_elliptic``    ``opt.cone = elliptic`` (elliptic instead of pyramidal friction cone)
+``smooth``             the report's smooth soft contact as an external force at the foot sites,
+                       MuJoCo's floor contact off; the leg's mechanical stop as the report's
+                       smooth (tanh-blended) stop instead of MuJoCo's joint limit
+``spring_damper``      the report's non-smooth linear spring-damper ground with an if-then,
+                       external force at the foot sites, MuJoCo's floor contact off
+=====================  ========================================================================
+
+Gap function (both external models): ``Φ = z_site − r_foot``, the height of the bottom of the
+foot sphere above the floor plane z = 0, m; ``ż, ẋ, ẏ`` are the world-frame linear velocity of
+the foot site (the sphere centre), m/s. The force acts at the foot site, world frame, N.
+MuJoCo's ground contact of the feet is off: the foot geoms' ``contype``/``conaffinity`` are set
+to 0, so the feet meet the floor only through the external force. The torso's collision box
+keeps MuJoCo's floor contact (a robot that falls lands on its torso instead of sinking through
+the floor; the environments terminate on a fall anyway).
+
+Only the MJCF's own numbers are used: ``f0, κ, υ̂`` from ``<custom><numeric name="soft_contact">``,
+``μ`` from the foot geom's sliding friction; for the smooth stop the joints named in
+``<custom><text name="stop_joints">`` (``leg`` in the hoppers, none in the biped), ``k_stop, b_stop``
+from ``<custom><numeric name="stop_spring">`` (N/m, N·s/m) and ``κ_s`` from
+``<custom><numeric name="stop_blend">`` (1/m) — the same numbers the planner's stop model reads.
+"""
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+
+#: The floor geom of every scene (``assets/mjcf/<robot>/scene.xml``).
+FLOOR_GEOM = "floor"
+
+
+def foot_site_ids(model: mujoco.MjModel) -> np.ndarray:
+    """Ids of the contact sites: every site whose name ends with ``foot`` (``foot`` for the
+    hoppers, ``left_foot`` and ``right_foot`` for the biped), in site order."""
+    ids = [i for i in range(model.nsite) if model.site(i).name.endswith("foot")]
+    if not ids:
+        raise ValueError("model has no contact site named '*foot'")
+    return np.array(ids, dtype=int)
+
+
+def foot_geom_ids(model: mujoco.MjModel) -> np.ndarray:
+    """Ids of the foot spheres: the geom with the same name as each contact site."""
+    return np.array([mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, model.site(s).name)
+                     for s in foot_site_ids(model)], dtype=int)
+
+
+def stop_joint_ids(model: mujoco.MjModel) -> list[int]:
+    """Joints whose range ends are mechanical stops: ``<custom><text name="stop_joints">``,
+    space-separated joint names (an empty list when the model has no such text)."""
+    i = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_TEXT, "stop_joints")
+    if i < 0:
+        return []
+    adr, size = model.text_adr[i], model.text_size[i]
+    names = bytes(model.text_data[adr:adr + size]).split(b"\0")[0].decode().split()
+    ids = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, n) for n in names]
+    if min(ids, default=0) < 0:
+        raise ValueError(f"stop_joints names an unknown joint: {names}")
+    return ids
+
+
+def _numeric(model: mujoco.MjModel, name: str) -> np.ndarray:
+    i = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_NUMERIC, name)
+    if i < 0:
+        raise ValueError(f"model lacks <custom><numeric name={name!r}>, needed by this contact variant")
+    adr, size = model.numeric_adr[i], model.numeric_size[i]
+    return np.array(model.numeric_data[adr:adr + size], dtype=float)
+
+
+# --------------------------------------------------------------------------- force laws
+def softplus_normal_force(phi, f0: float, kappa: float):
+    """Report, "Implementation of contact models / Soft contacts":
+
+        λ_n(Φ) = f0 · log2(1 + 2^(−κ Φ / f0))
+
+    Φ gap in m, f0 in N, κ in N/m; returns N (≥ 0). Evaluated in the overflow-free form
+    ``max(a, 0) + log2(1 + 2^−|a|)`` with ``a = −κΦ/f0``. For Φ ≪ 0 it tends to the linear
+    spring ``−κ Φ``; at Φ = 0 it is ``f0``; for Φ ≫ 0 it decays like ``2^(−κΦ/f0)``.
+    """
+    a = -kappa * np.asarray(phi, dtype=float) / f0
+    return f0 * (np.maximum(a, 0.0) + np.log2(1.0 + np.exp2(-np.abs(a))))
+
+
+def tanh_friction_force(lambda_n, upsilon, mu: float, upsilon_hat: float):
+    """Report, same section: ``λ_t = −μ λ_n tanh(υ / υ̂)``, the smooth stand-in for Coulomb
+    friction. υ tangential velocity (m/s), per axis (x and y independently: the report's
+    "friction square"); returns N."""
+    return -mu * lambda_n * np.tanh(np.asarray(upsilon, dtype=float) / upsilon_hat)
+
+
+def spring_damper_force(phi: float, vel: np.ndarray, k: float, b: float) -> np.ndarray:
+    """Report, "Soft contacts", the non-smooth example:
+
+        F_z = −k z − b ż   if z < 0, else 0
+        F_x = −b ẋ         if z < 0, else 0        (and F_y = −b ẏ in 3D)
+
+    with z = Φ the gap (m) and ``vel`` the (3,) site velocity (m/s); returns the (3,) force, N.
+    The normal force is *not* clipped at zero: it is the report's linear law as written
+    (it may pull briefly while the foot leaves the ground fast).
+    """
+    if phi >= 0.0:
+        return np.zeros(3)
+    return np.array([-b * vel[0], -b * vel[1], -k * phi - b * vel[2]])
+
+
+def smooth_stop_force(r: float, rdot: float, r_min: float, r_max: float,
+                      k_stop: float, b_stop: float, kappa_s: float) -> float:
+    """Report, "Joint limits": the switching spring-damper of the mechanical stop, blended with
+    tanh. With the MJCF's series spring already in MuJoCo's actuator (``f1 = k_l (u − r)``), the
+    part that is *added* is ``σ (f2 − f1)`` = the stop's own spring-damper, weighted:
+
+        upper end:  Δ = r − r_max,  σ = (1 + tanh(κ_s Δ)) / 2,   F = σ (−k_stop Δ − b_stop ṙ)
+        lower end:  Δ = r − r_min,  σ = (1 − tanh(κ_s Δ)) / 2,   F = σ (−k_stop Δ − b_stop ṙ)
+
+    r in m, ṙ in m/s, k_stop N/m, b_stop N·s/m, κ_s 1/m; returns the generalised force on the
+    joint, N (the sum of both ends).
+    """
+    d_hi = r - r_max
+    d_lo = r - r_min
+    s_hi = 0.5 * (1.0 + np.tanh(kappa_s * d_hi))
+    s_lo = 0.5 * (1.0 - np.tanh(kappa_s * d_lo))
+    return float(s_hi * (-k_stop * d_hi - b_stop * rdot) + s_lo * (-k_stop * d_lo - b_stop * rdot))
+
+
+# --------------------------------------------------------------------------- variants
+class ContactVariant:
+    """Base class. ``configure(model)`` once after loading; ``apply(model, data)`` before every
+    physics step when ``external`` is True.
+
+    After ``apply``, :attr:`last_force` holds the (n_feet, 3) world-frame ground force at each
+    foot site in N (zeros for the MuJoCo variants, whose forces live in ``data.contact``)."""
+
+    name = "base"
+    external = False
+    #: physics steps per MJCF timestep (the variant divides ``opt.timestep`` by it)
+    substeps = 1
+
+    def configure(self, model: mujoco.MjModel) -> None:
+        self.site_ids = foot_site_ids(model)
+        self.last_force = np.zeros((len(self.site_ids), 3))
+
+    def apply(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:  # pragma: no cover
+        pass
+
+
+class MujocoContact(ContactVariant):
+    """``mujoco``: the MJCF's own contact settings, unchanged."""
+
+    name = "mujoco"
+
+
+class _MujocoSolref(ContactVariant):
+    timeconst = 0.02
+
+    def configure(self, model):
+        super().configure(model)
+        floor = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, FLOOR_GEOM)
+        for g in [floor, *foot_geom_ids(model)]:
+            model.geom_solref[g] = (self.timeconst, 1.0)
+
+
+class MujocoStiff(_MujocoSolref):
+    """``mujoco_stiff``: floor and foot geoms ``solref = (0.005 s, damping ratio 1)``.
+    (MuJoCo needs timeconst ≥ 2·timestep; 0.005 ≥ 2·0.002 holds.)"""
+
+    name = "mujoco_stiff"
+    timeconst = 0.005
+
+
+class MujocoSoft(_MujocoSolref):
+    """``mujoco_soft``: floor and foot geoms ``solref = (0.05 s, damping ratio 1)``."""
+
+    name = "mujoco_soft"
+    timeconst = 0.05
+
+
+class MujocoElliptic(ContactVariant):
+    """``mujoco_elliptic``: elliptic friction cone (``opt.cone = mjCONE_ELLIPTIC``)."""
+
+    name = "mujoco_elliptic"
+
+    def configure(self, model):
+        super().configure(model)
+        model.opt.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
+
+
+class _ExternalGround(ContactVariant):
+    """Shared part of the two external-force ground models: MuJoCo contact of the foot geoms
+    off, per-foot gap and velocity, force written to ``xfrc_applied`` of the foot's body as a force at the
+    site plus the torque ``(p_site − p_com) × F`` about the body's centre of mass."""
+
+    external = True
+
+    def configure(self, model):
+        super().configure(model)
+        geoms = foot_geom_ids(model)
+        model.geom_contype[geoms] = 0
+        model.geom_conaffinity[geoms] = 0
+        self.radius = model.geom_size[geoms, 0].copy()
+        self.mu = model.geom_friction[geoms, 0].copy()
+        self.body_ids = model.site_bodyid[self.site_ids].copy()
+        if len(set(self.body_ids.tolist())) != len(self.body_ids):
+            raise ValueError("two foot sites on one body are not supported")
+        self._vel = np.zeros(6)
+        self._sphere_size = 0.0
+
+    def _force(self, i: int, phi: float, vel: np.ndarray) -> np.ndarray:
+        raise NotImplementedError
+
+    def apply(self, model, data):
+        for i, (s, b) in enumerate(zip(self.site_ids, self.body_ids)):
+            p = data.site_xpos[s]
+            mujoco.mj_objectVelocity(model, data, mujoco.mjtObj.mjOBJ_SITE, s, self._vel, 0)
+            f = self._force(i, p[2] - self.radius[i], self._vel[3:])
+            self.last_force[i] = f
+            arm = p - data.xipos[b]
+            frc = data.xfrc_applied[b]
+            frc[:3] = f
+            frc[3] = arm[1] * f[2] - arm[2] * f[1]
+            frc[4] = arm[2] * f[0] - arm[0] * f[2]
+            frc[5] = arm[0] * f[1] - arm[1] * f[0]
+
+
+class SmoothContact(_ExternalGround):
+    """``smooth``: the report's smooth ground model (see :func:`softplus_normal_force`,
+    :func:`tanh_friction_force`) with ``f0, κ, υ̂`` from the MJCF ``soft_contact`` numeric and
+    ``μ`` from the foot geom, plus, for each joint of :func:`stop_joint_ids` (the hoppers'
+    ``leg``), MuJoCo's joint limit switched off and replaced by :func:`smooth_stop_force`
+    (written to ``qfrc_applied`` of that dof).
+
+    Time step: the tanh friction acts like a viscous damper of slope ``μ λ_n / υ̂`` (≈ 1000 N·s/m
+    for a standing hopper) on a foot of ≈ 0.34 kg effective mass; updated explicitly once per
+    physics step at the MJCF's 2 ms it chatters (the foot velocity flips sign every step). This
+    variant therefore integrates with ``opt.timestep / 8`` = 0.25 ms (:attr:`substeps` = 8),
+    where the slope·dt/mass is ≈ 0.7; the environment keeps its control period.
+
+    The normal force has no damping term (the report's law is purely elastic), so a robot
+    without its own damping (the biped's straight legs) keeps bouncing a little.
+    """
+
+    name = "smooth"
+    substeps = 8
+
+    def configure(self, model):
+        super().configure(model)
+        model.opt.timestep = model.opt.timestep / self.substeps
+        self.f0, self.kappa, self.upsilon_hat = _numeric(model, "soft_contact")[:3]
+        self.stops = []
+        joints = stop_joint_ids(model)
+        if joints:
+            k_stop, b_stop = _numeric(model, "stop_spring")[:2]
+            kappa_s = float(_numeric(model, "stop_blend")[0])
+            for j in joints:
+                if int(model.jnt_type[j]) not in (int(mujoco.mjtJoint.mjJNT_SLIDE), int(mujoco.mjtJoint.mjJNT_HINGE)):
+                    raise ValueError("stop joints must be slide or hinge joints")
+                r_min, r_max = model.jnt_range[j]
+                self.stops.append((int(model.jnt_qposadr[j]), int(model.jnt_dofadr[j]),
+                                   float(r_min), float(r_max), float(k_stop), float(b_stop), kappa_s))
+                model.jnt_limited[j] = 0
+        self.last_stop_force = np.zeros(len(self.stops))
+
+    def _force(self, i, phi, vel):
+        ln = float(softplus_normal_force(phi, self.f0, self.kappa))
+        ft = tanh_friction_force(ln, vel[:2], self.mu[i], self.upsilon_hat)
+        return np.array([ft[0], ft[1], ln])
+
+    def apply(self, model, data):
+        super().apply(model, data)
+        for n, (qadr, dadr, r_min, r_max, k, b, ks) in enumerate(self.stops):
+            f = smooth_stop_force(data.qpos[qadr], data.qvel[dadr], r_min, r_max, k, b, ks)
+            data.qfrc_applied[dadr] = f
+            self.last_stop_force[n] = f
+
+
+class SpringDamperContact(_ExternalGround):
+    """``spring_damper``: the report's non-smooth ground (:func:`spring_damper_force`).
+
+    ``k`` = the MJCF's smooth-contact κ (the linear spring that the softplus approximates:
+    20 000 N/m for the hoppers, 40 000 N/m for the biped), ``b`` = :attr:`damping`
+    = 100 N·s/m (bounded by the explicit force update: ``b·dt/m_foot`` must stay well below 2
+    for the 0.3 kg shank at dt = 2 ms). The stop stays MuJoCo's joint limit."""
+
+    name = "spring_damper"
+    damping = 100.0
+
+    def configure(self, model):
+        super().configure(model)
+        self.k = float(_numeric(model, "soft_contact")[1])
+        self.b = self.damping
+
+    def _force(self, i, phi, vel):
+        return spring_damper_force(phi, vel, self.k, self.b)
+
+
+#: Registry of the simulator contact variants, by the names of DESIGN.md.
+SIM_CONTACTS: dict[str, type[ContactVariant]] = {
+    cls.name: cls for cls in (MujocoContact, MujocoStiff, MujocoSoft, MujocoElliptic,
+                              SmoothContact, SpringDamperContact)
+}
+
+
+def make_contact(name: str, model: mujoco.MjModel) -> ContactVariant:
+    """Configure ``model`` (in place) for the variant ``name`` and return the variant object."""
+    if name not in SIM_CONTACTS:
+        raise ValueError(f"unknown sim_contact {name!r}; allowed: {', '.join(SIM_CONTACTS)}")
+    variant = SIM_CONTACTS[name]()
+    variant.configure(model)
+    return variant
