@@ -26,3 +26,17 @@ def robot_path(robot: str) -> Path:
     """Absolute path of the bare robot file ``assets/mjcf/<robot>/<robot>.xml``."""
     _check(robot)
     return MJCF_DIR / robot / f"{robot}.xml"
+
+
+def mjcf_sha256(robot: str) -> str:
+    """sha256 over every MJCF file of ``robot`` (scene and robot file), in name order.
+
+    A plan records it; loading the plan later checks that the model has not changed.
+    """
+    import hashlib
+
+    h = hashlib.sha256()
+    for f in sorted(mjcf_path(robot).parent.glob("*.xml")):
+        h.update(f.name.encode())
+        h.update(f.read_bytes())
+    return h.hexdigest()

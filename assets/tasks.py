@@ -43,6 +43,8 @@ class Task:
         terminal_scale: H = terminal_scale * Q.
         r_effort: weight of the normalised control effort (per second).
         goal_range: allowed goal distance per goal axis (min, max), m.
+        base_bounds: {qpos index: (lower, upper)} extra bounds the planner keeps (torso above
+            the floor, torso upright): the task's notion of "not fallen", shared with the env.
     """
 
     robot: str
@@ -61,7 +63,7 @@ class Task:
     terminal_scale: float = 50.0
     r_effort: float = 1e-3
     goal_range: tuple = (-2.0, 2.0)
-    extra: dict = field(default_factory=dict)
+    base_bounds: dict = field(default_factory=dict)
 
     # ----------------------------------------------------------------- derived
     @property
@@ -126,6 +128,7 @@ _PLANAR_HOPPER = Task(
     q_weight=(10.0, 10.0, 2.0, 0.2, 0.2),
     v_weight=(0.2, 0.2, 0.05, 0.01, 0.01),
     goal_range=(-2.0, 2.0),
+    base_bounds={1: (0.3, 2.0), 2: (-1.0, 1.0)},
 )
 
 _HOPPER3D = Task(
@@ -139,6 +142,7 @@ _HOPPER3D = Task(
     q_weight=(10.0, 10.0, 10.0, 2.0, 2.0, 2.0, 0.2, 0.2, 0.2, 0.2),
     v_weight=(0.2, 0.2, 0.2, 0.05, 0.05, 0.05, 0.01, 0.01, 0.01, 0.01),
     goal_range=(-1.5, 1.5),
+    base_bounds={2: (0.3, 2.0), 3: (-1.0, 1.0), 4: (-1.0, 1.0), 5: (-3.2, 3.2)},
 )
 
 # Biped: hips 0.1 m below the torso origin, thigh and shin 0.4 m, foot radius 0.02.
@@ -154,6 +158,7 @@ _BIPED = Task(
     q_weight=(10.0, 10.0, 5.0, 0.05, 0.05, 0.05, 0.05),
     v_weight=(0.2, 0.2, 0.1, 0.01, 0.01, 0.01, 0.01),
     goal_range=(-2.0, 2.0),
+    base_bounds={1: (0.5, 2.0), 2: (-1.0, 1.0)},
 )
 
 TASKS: dict[str, dict[str, Task]] = {

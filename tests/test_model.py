@@ -38,8 +38,12 @@ def test_terms_equal_mujoco_at_random_states(robot):
         q = rng.uniform(-1.5, 1.5, m.nq)
         v = rng.uniform(-3, 3, m.nv)
         lo, hi = m.actuator_ctrlrange[:, 0], m.actuator_ctrlrange[:, 1]
-        u = rng.uniform(lo - 0.2 * (hi - lo), hi + 0.2 * (hi - lo))  # also outside: MuJoCo clamps
-        d.qpos[:], d.qvel[:], d.ctrl[:] = q, v, u
+        u = rng.uniform(lo, hi)
+        u_out = rng.uniform(lo - 0.5 * (hi - lo), hi + 0.5 * (hi - lo))  # outside: MuJoCo clamps
+        d.qpos[:], d.qvel[:], d.ctrl[:] = q, v, u_out
+        mujoco.mj_forward(m, d)
+        clamped = d.qfrc_actuator.copy()
+        d.ctrl[:] = u
         mujoco.mj_forward(m, d)
         M = np.zeros((m.nv, m.nv))
         mujoco.mj_fullM(m, d, M)
@@ -48,6 +52,7 @@ def test_terms_equal_mujoco_at_random_states(robot):
             "bias": _rel(robot.bias(q, v), d.qfrc_bias),
             "passive": _rel(robot.passive(q, v), d.qfrc_passive),
             "actuator": _rel(robot.actuator(q, v, u), d.qfrc_actuator),
+            "actuator_clamped": _rel(robot.actuator(q, v, u_out), clamped),
             "qacc": _rel(robot.forward_dynamics(q, v, u, np.zeros(m.nv)), d.qacc),
         }
         if robot.nc:

@@ -15,6 +15,8 @@ function               MuJoCo counterpart              shape
 =====================  ==============================  ============================
 
 Dynamics (report, "Dynamics of legged robots"): ``M(q) a + bias = passive + actuator + f_ext``
+(``forward_dynamics`` and ``inverse_residual`` use the actuator force without MuJoCo's
+ctrl/force clamps, which agree inside ``ctrlrange``, where the planner keeps u)
 with ``f_ext`` every generalised force the planner adds (ground contact ``J_cᵀ λ``, the
 smooth mechanical stop). ``forward_dynamics`` solves it for ``a`` by a Cholesky
 factorisation of ``M`` (no symbolic inverse); ``inverse_residual`` is the implicit form
@@ -126,14 +128,22 @@ class RobotModel:
         return cls(mjcf)
 
     @cached_property
-    def mjcf_sha256(self) -> str:
-        """sha256 over the scene file and every MJCF file beside it (the robot file it includes)."""
-        import hashlib
-        h = hashlib.sha256()
-        for f in sorted(self.path.parent.glob("*.xml")):
-            h.update(f.name.encode())
-            h.update(f.read_bytes())
-        return h.hexdigest()
+    def mjcf_sha256(self) -> str | None:
+        """sha256 of the robot's MJCF files (``assets.mjcf_sha256``); None for a foreign MJCF."""
+        return assets.mjcf_sha256(self.robot) if self.robot in assets.ROBOTS else None
+
+    @cached_property
+    def tangent_axes(self) -> tuple[int, ...]:
+        """World axes along which a foot can move: (0,) for planar robots (x), (0, 1) in 3D."""
+        rng = np.random.default_rng(0)
+        J = np.asarray(self.site_jac(rng.uniform(-1, 1, self.nq)))
+        moves_y = self.nc > 0 and np.any(np.abs(J[1::3]) > 1e-12)
+        return (0, 1) if moves_y else (0,)
+
+    @cached_property
+    def weight(self) -> float:
+        """Total weight m g of the robot, N (scale of contact forces)."""
+        return float(np.sum(self.mj.body_mass) * np.linalg.norm(self.mj.opt.gravity))
 
     # ------------------------------------------------------------------ model reading
     def _check_actuators(self) -> None:
@@ -199,11 +209,13 @@ class RobotModel:
             out.append(f)
         return ca.vertcat(*out)
 
-    def actuator_expr(self, q, v, u):
+    def actuator_expr(self, q, v, u, clamp: bool = True):
         """MuJoCo's ``qfrc_actuator``, (nv,): ``gear · (gain·ctrl + b0 + b1·length + b2·velocity)``.
 
-        ctrl is clamped to ``ctrlrange`` and the force to ``forcerange`` where the MJCF
-        limits them, as MuJoCo does.
+        With ``clamp`` ctrl is clamped to ``ctrlrange`` and the force to ``forcerange`` where
+        the MJCF limits them, as MuJoCo does. The planner's dynamics use ``clamp=False``: the
+        NLP bounds u to ctrlrange anyway, and the clamp's kink at the bound would spoil the
+        derivatives exactly where bang-bang controls sit.
         """
         m = self.mj
         out = [0] * self.nv
@@ -211,13 +223,13 @@ class RobotModel:
             d = m.jnt_dofadr[m.actuator_trnid[a, 0]]
             gear = m.actuator_gear[a, 0]
             ctrl = u[a]
-            if m.actuator_ctrllimited[a]:
+            if clamp and m.actuator_ctrllimited[a]:
                 ctrl = ca.fmin(ca.fmax(ctrl, m.actuator_ctrlrange[a, 0]), m.actuator_ctrlrange[a, 1])
             force = m.actuator_gainprm[a, 0] * ctrl
             if int(m.actuator_biastype[a]) == mujoco.mjtBias.mjBIAS_AFFINE:
                 b = m.actuator_biasprm[a]
                 force = force + b[0] + b[1] * gear * q[d] + b[2] * gear * v[d]
-            if m.actuator_forcelimited[a]:
+            if clamp and m.actuator_forcelimited[a]:
                 force = ca.fmin(ca.fmax(force, m.actuator_forcerange[a, 0]), m.actuator_forcerange[a, 1])
             out[d] = out[d] + gear * force
         return ca.vertcat(*out)
@@ -253,12 +265,13 @@ class RobotModel:
         bias = self.tree.bias(q, v, kin)
         passive = self.passive_expr(q, v)
         act = self.actuator_expr(q, v, u)
+        act_smooth = self.actuator_expr(q, v, u, clamp=False)
         pos = [kin.p[self.mj.site_bodyid[c.site_id]] + kin.R[self.mj.site_bodyid[c.site_id]] @ ca.DM(self.mj.site_pos[c.site_id])
                for c in self.contacts]
         site_pos = ca.vertcat(*pos) if pos else ca.SX.zeros(0)
         site_jac = ca.jacobian(site_pos, q) if pos else ca.SX.zeros(0, self.nv)
         com = self.tree.center_of_mass(q, kin)
-        rhs = passive + act + f_ext - bias
+        rhs = passive + act_smooth + f_ext - bias
         acc = cholesky_solve(M, rhs)
         self.M = ca.Function("M", [q], [M], ["q"], ["M"])
         self.bias = ca.Function("bias", [q, v], [bias], ["q", "v"], ["bias"])
@@ -272,7 +285,7 @@ class RobotModel:
         self.forward_dynamics = ca.Function("forward_dynamics", [q, v, u, f_ext], [acc],
                                             ["q", "v", "u", "f_ext"], ["a"])
         self.inverse_residual = ca.Function("inverse_residual", [q, v, a, u, f_ext],
-                                            [M @ a + bias - passive - act - f_ext],
+                                            [M @ a + bias - passive - act_smooth - f_ext],
                                             ["q", "v", "a", "u", "f_ext"], ["residual"])
         kinetic = 0.5 * ca.dot(v, M @ v)
         self.energy = ca.Function("energy", [q, v], [kinetic + self.tree.potential_energy(q, kin)], ["q", "v"], ["E"])

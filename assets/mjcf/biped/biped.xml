@@ -11,7 +11,7 @@
   <option timestep="0.002" integrator="implicitfast"/>
 
   <custom>
-    <numeric name="soft_contact" data="20 40000 0.05"/>
+    <numeric name="soft_contact" data="50 10000 0.2"/>
   </custom>
 
   <default>

@@ -10,7 +10,7 @@
   <option timestep="0.002" integrator="implicitfast"/>
 
   <custom>
-    <numeric name="soft_contact" data="20 20000 0.05"/>
+    <numeric name="soft_contact" data="50 10000 0.2"/>
     <numeric name="stop_blend" data="2000"/>
     <!-- planner stop spring-damper beyond the leg range: k_stop [N/m], b_stop [N s/m] -->
     <numeric name="stop_spring" data="20000 150"/>
@@ -66,7 +66,7 @@
         <geom name="leg" class="visual" type="capsule" fromto="0 0 0 0 0 -0.3" size="0.03"/>
         <body name="shank" pos="0 0 -0.3">
           <joint name="leg" class="series_spring" type="slide" axis="0 0 -1"/>
-          <inertial pos="0 0 -0.1" mass="0.3" diaginertia="0.001 0.001 0.00005"/>
+          <inertial pos="0 0 -0.1" mass="0.8" diaginertia="0.0027 0.0027 0.0001"/>
           <geom name="shank" class="visual" type="capsule" fromto="0 0 0 0 0 -0.2" size="0.015"/>
           <geom name="foot" class="foot" pos="0 0 -0.2"/>
           <site name="foot" class="foot" pos="0 0 -0.2"/>

@@ -1,0 +1,69 @@
+"""What a planning contact model provides to the transcription (report, "Modelling of
+contact forces" and "Implementation of contact models").
+
+Per transcription point a model sees the configuration ``q`` (nq,), velocity ``v`` (nv,)
+and its own decision variables ``z`` (n_vars,), and returns
+
+* ``forces``: the ground reaction of every contact site, world frame, (3 nc,) in N;
+* ``inequalities``: expressions that must be ≥ 0 (no penetration, friction cone, ...);
+* ``products``: complementarity products that must be ≤ 0 given the inequalities (ideally
+  = 0). The transcription relaxes them to ``≤ ε`` (homotopy) or ``≤ s`` with a penalised
+  slack ``s ≥ 0`` (elastic mode).
+
+Hard models carry forces as decision variables scaled by the robot's weight W = m g, so
+that z is O(1); complementarity products are therefore in m (distance × force/W) or m/s.
+"""
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+
+
+class ContactModel:
+    name: str = ""
+    hard: bool = False
+
+    def __init__(self, robot):
+        self.robot = robot
+        self.nc = robot.nc
+        self.axes = robot.tangent_axes
+        self.W = robot.weight
+
+    # ---------------------------------------------------------------- variables
+    @property
+    def n_vars(self) -> int:
+        return 0
+
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        return np.zeros(self.n_vars), np.zeros(self.n_vars)
+
+    def guess(self, q: np.ndarray) -> np.ndarray:
+        return np.zeros(self.n_vars)
+
+    # ---------------------------------------------------------------- geometry
+    def gap_and_velocity(self, q, v):
+        """Per contact: Φ (signed distance foot sphere – floor, m) and the site velocity (3,)."""
+        p = self.robot.site_pos(q)
+        pdot = self.robot.site_vel(q, v)
+        gaps = [p[3 * c + 2] - self.robot.contacts[c].radius for c in range(self.nc)]
+        vels = [pdot[3 * c: 3 * c + 3] for c in range(self.nc)]
+        return gaps, vels
+
+    # ---------------------------------------------------------------- physics
+    def forces(self, q, v, z):
+        raise NotImplementedError
+
+    def inequalities(self, q, v, z):
+        return ca.SX.zeros(0)
+
+    def products(self, q, v, z):
+        return ca.SX.zeros(0)
+
+
+class NoContact(ContactModel):
+    """No ground contact at all (robots without contact sites, flight-only problems)."""
+
+    name = "none"
+
+    def forces(self, q, v, z):
+        return ca.SX.zeros(3 * self.nc)

@@ -1,0 +1,72 @@
+"""``hard_coulomb``: complementarity contact with Coulomb friction, sliding allowed.
+
+The report's equivalent formulation with the helper variable γ (a bound on the sliding
+speed), per contact and per tangential axis (friction square in 3D), all scaled by W:
+
+    λ_t⁺, λ_t⁻, γ ≥ 0
+    μ λ_n − λ_t⁺ − λ_t⁻ ≥ 0,   γ + Υ_t ≥ 0,   γ − Υ_t ≥ 0
+    (μ λ_n − λ_t⁺ − λ_t⁻) γ = 0,   (γ + Υ_t) λ_t⁺ = 0,   (γ − Υ_t) λ_t⁻ = 0
+
+plus the normal conditions Φ ≥ 0, λ_n ≥ 0, Φ λ_n = 0. The friction force is
+λ_t = λ_t⁺ − λ_t⁻: when the foot slides forward (Υ_t > 0), γ = Υ_t and λ_t = −μ λ_n.
+"""
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+
+from trajopt.contact.base import ContactModel
+
+
+class HardCoulomb(ContactModel):
+    name = "hard_coulomb"
+    hard = True
+
+    @property
+    def per_contact(self) -> int:
+        return 1 + 3 * len(self.axes)
+
+    @property
+    def n_vars(self) -> int:
+        return self.nc * self.per_contact
+
+    def bounds(self):
+        return np.zeros(self.n_vars), np.full(self.n_vars, np.inf)
+
+    def _split(self, z, c):
+        base = c * self.per_contact
+        triples = [(z[base + 1 + 3 * i], z[base + 2 + 3 * i], z[base + 3 + 3 * i]) for i in range(len(self.axes))]
+        return z[base], triples
+
+    def forces(self, q, v, z):
+        out = []
+        for c in range(self.nc):
+            ln, triples = self._split(z, c)
+            f = [0, 0, self.W * ln]
+            for axis, (lp, lm, _) in zip(self.axes, triples):
+                f[axis] = self.W * (lp - lm)
+            out.append(ca.vertcat(*f))
+        return ca.vertcat(*out)
+
+    def inequalities(self, q, v, z):
+        gaps, vels = self.gap_and_velocity(q, v)
+        g = []
+        for c in range(self.nc):
+            ln, triples = self._split(z, c)
+            mu = self.robot.contacts[c].mu
+            g.append(gaps[c])
+            for axis, (lp, lm, gamma) in zip(self.axes, triples):
+                g += [mu * ln - lp - lm, gamma + vels[c][axis], gamma - vels[c][axis]]
+        return ca.vertcat(*g)
+
+    def products(self, q, v, z):
+        gaps, vels = self.gap_and_velocity(q, v)
+        p = []
+        for c in range(self.nc):
+            ln, triples = self._split(z, c)
+            mu = self.robot.contacts[c].mu
+            p.append(gaps[c] * ln)
+            for axis, (lp, lm, gamma) in zip(self.axes, triples):
+                slip = vels[c][axis]
+                p += [(mu * ln - lp - lm) * gamma, (gamma + slip) * lp, (gamma - slip) * lm]
+        return ca.vertcat(*p)

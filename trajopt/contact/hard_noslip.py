@@ -1,0 +1,72 @@
+"""``hard_noslip``: complementarity contact without sliding (report, "Hard contacts").
+
+Per contact the forces are decision variables (the report's augmented control),
+z = (λ_n, λ_t per tangential axis) / W, and
+
+    Φ(q) ≥ 0,  λ_n ≥ 0,  Φ λ_n = 0                       (normal: no penetration, no pull)
+    Υ_t λ_n = 0,  Φ λ_t = 0,  μ λ_n − λ_t ≥ 0,  μ λ_n + λ_t ≥ 0   (no sliding in contact)
+
+with Υ_t the foot's tangential velocity. In 3D the friction square (x, y independent).
+"""
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+
+from trajopt.contact.base import ContactModel
+
+
+class HardNoSlip(ContactModel):
+    name = "hard_noslip"
+    hard = True
+
+    @property
+    def per_contact(self) -> int:
+        return 1 + len(self.axes)
+
+    @property
+    def n_vars(self) -> int:
+        return self.nc * self.per_contact
+
+    def bounds(self):
+        lb = np.full(self.n_vars, -np.inf)
+        ub = np.full(self.n_vars, np.inf)
+        lb[:: self.per_contact] = 0.0  # λ_n ≥ 0
+        return lb, ub
+
+    def _split(self, z, c):
+        base = c * self.per_contact
+        return z[base], [z[base + 1 + i] for i in range(len(self.axes))]
+
+    def forces(self, q, v, z):
+        out = []
+        for c in range(self.nc):
+            ln, lts = self._split(z, c)
+            f = [0, 0, self.W * ln]
+            for axis, lt in zip(self.axes, lts):
+                f[axis] = self.W * lt
+            out.append(ca.vertcat(*f))
+        return ca.vertcat(*out)
+
+    def inequalities(self, q, v, z):
+        gaps, _ = self.gap_and_velocity(q, v)
+        g = []
+        for c in range(self.nc):
+            ln, lts = self._split(z, c)
+            mu = self.robot.contacts[c].mu
+            g.append(gaps[c])
+            for lt in lts:
+                g += [mu * ln - lt, mu * ln + lt]
+        return ca.vertcat(*g)
+
+    def products(self, q, v, z):
+        gaps, vels = self.gap_and_velocity(q, v)
+        p = []
+        for c in range(self.nc):
+            ln, lts = self._split(z, c)
+            p.append(gaps[c] * ln)
+            for axis, lt in zip(self.axes, lts):
+                slip = vels[c][axis] * ln
+                stick = gaps[c] * lt
+                p += [slip, -slip, stick, -stick]  # |Υ_t λ_n| ≤ ε, |Φ λ_t| ≤ ε
+        return ca.vertcat(*p)

@@ -1,0 +1,142 @@
+"""The trajectory-optimisation problem, defined apart from the transcription method.
+
+In the manner of rockit: a ``Problem`` holds the robot, the contact model, the start
+state, the goal, the horizon, the bounds and the cost weights; a scheme turns it into an
+NLP (``trajopt.transcription``). The cost is the report's greedy goal cost (Results):
+
+    J = (x_N − x_goal)ᵀ H (x_N − x_goal) + ∫ (x − x_goal)ᵀ Q (x − x_goal) dt
+        + ∫ Σ_i R_i u_i² dt + Σ_k Σ_i R_rate,i (u_{k+1,i} − u_{k,i})² / ΔT_k
+
+with diagonal Q, H (nx,), R, R_rate (nu,). The last two terms are the control-effort and
+control-rate penalties the report recommends against bang-bang torques.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from assets.tasks import Task, get_task
+from trajopt.contact import get_contact_model
+from trajopt.contact.base import ContactModel, NoContact
+from trajopt.model import RobotModel
+
+#: margin (m) the planner lets a stop joint overshoot its range (the smooth stop pushes back)
+STOP_MARGIN = 0.03
+#: bound on every velocity component (m/s or rad/s): keeps the solver in a sane region
+VELOCITY_BOUND = 50.0
+
+
+@dataclass
+class Problem:
+    """A trajectory-optimisation problem. Shapes: x = (q, v) of size nx = 2 nv.
+
+    Attributes:
+        robot: the CasADi robot model.
+        contact: the planning contact model instance.
+        x0: (nx,) start state (fixed).
+        x_goal: (nx,) goal state of the cost.
+        duration: horizon t_f, s.
+        nodes: number of nodes N (N − 1 intervals).
+        Q, H: (nx,) running and terminal weights; R, R_rate: (nu,) effort and rate weights.
+        variable_dt: make the interval lengths ΔT_k decision variables (report's y = {x, u, ΔT}).
+        dt_range: (lo, hi) bounds of ΔT_k as multiples of duration / (N − 1).
+        fixed_duration: with variable_dt, keep Σ ΔT_k = duration.
+        x_lower, x_upper: (nx,) state bounds; u_lower, u_upper: (nu,) control bounds.
+        meta: task description for the plan file (robot, task, goal).
+    """
+
+    robot: RobotModel
+    contact: ContactModel
+    x0: np.ndarray
+    x_goal: np.ndarray
+    duration: float
+    nodes: int
+    Q: np.ndarray
+    H: np.ndarray
+    R: np.ndarray
+    R_rate: np.ndarray
+    variable_dt: bool = False
+    dt_range: tuple = (0.5, 2.0)
+    fixed_duration: bool = True
+    x_lower: np.ndarray | None = None
+    x_upper: np.ndarray | None = None
+    u_lower: np.ndarray | None = None
+    u_upper: np.ndarray | None = None
+    meta: dict = field(default_factory=dict)
+
+    def __post_init__(self):
+        r = self.robot
+        nx = r.nx
+        if not (isinstance(self.nodes, (int, np.integer)) and self.nodes >= 2):
+            raise ValueError(f"nodes must be an integer ≥ 2, got {self.nodes!r}")
+        if not (np.isfinite(self.duration) and self.duration > 0):
+            raise ValueError(f"duration must be a positive number of seconds, got {self.duration!r}")
+        for name, size in (("x0", nx), ("x_goal", nx), ("Q", nx), ("H", nx), ("R", r.nu), ("R_rate", r.nu)):
+            arr = np.asarray(getattr(self, name), dtype=float).reshape(-1)
+            if arr.shape != (size,) or not np.all(np.isfinite(arr)):
+                raise ValueError(f"{name} must be {size} finite numbers, got shape {arr.shape}")
+            setattr(self, name, arr)
+        if self.x_lower is None or self.x_upper is None:
+            lo, hi = default_state_bounds(r)
+            self.x_lower = lo if self.x_lower is None else self.x_lower
+            self.x_upper = hi if self.x_upper is None else self.x_upper
+        if self.u_lower is None:
+            self.u_lower = r.ctrl_lower.copy()
+        if self.u_upper is None:
+            self.u_upper = r.ctrl_upper.copy()
+        if np.any(self.x0 < self.x_lower - 1e-9) or np.any(self.x0 > self.x_upper + 1e-9):
+            bad = np.flatnonzero((self.x0 < self.x_lower - 1e-9) | (self.x0 > self.x_upper + 1e-9))
+            raise ValueError(f"start state is outside the state bounds at index {bad.tolist()}")
+
+    @property
+    def h_nominal(self) -> float:
+        return self.duration / (self.nodes - 1)
+
+    # ------------------------------------------------------------------ factory
+    @classmethod
+    def for_task(cls, robot: str | RobotModel, task: str | None = None, contact: str = "soft",
+                 goal=None, duration: float | None = None, nodes: int | None = None,
+                 initial_height: float | None = None, variable_dt: bool = False,
+                 r_rate: float = 0.0) -> "Problem":
+        """The report's task for ``robot`` (DESIGN.md names), weights from ``assets.tasks``."""
+        model = robot if isinstance(robot, RobotModel) else RobotModel(robot)
+        spec: Task = get_task(model.robot, task)
+        goal_arr = spec.check_goal(goal)
+        q0, v0 = spec.initial_state(initial_height)
+        scale = _control_scale(model)
+        x_lo, x_hi = default_state_bounds(model)
+        for dof, (lo, hi) in spec.base_bounds.items():
+            x_lo[dof], x_hi[dof] = lo, hi
+        return cls(
+            robot=model,
+            contact=get_contact_model(contact, model) if model.nc else NoContact(model),
+            x0=np.concatenate([q0, v0]),
+            x_goal=spec.goal_state(goal_arr),
+            duration=spec.duration if duration is None else float(duration),
+            nodes=spec.nodes if nodes is None else nodes,
+            Q=spec.Q(), H=spec.H(),
+            R=spec.r_effort / scale**2,
+            R_rate=r_rate / scale**2,
+            variable_dt=variable_dt,
+            x_lower=x_lo, x_upper=x_hi,
+            meta={"robot": model.robot, "task": spec.name, "goal": goal_arr.tolist(),
+                  "goal_dofs": list(spec.goal_dofs), "initial_height": spec.default_height
+                  if initial_height is None else float(initial_height)},
+        )
+
+
+def _control_scale(robot: RobotModel) -> np.ndarray:
+    """(nu,) half-width of each control range (1 where unlimited): normalises effort."""
+    half = (robot.ctrl_upper - robot.ctrl_lower) / 2
+    return np.where(np.isfinite(half) & (half > 0), half, 1.0)
+
+
+def default_state_bounds(robot: RobotModel) -> tuple[np.ndarray, np.ndarray]:
+    """(nx,) bounds: joint ranges (stop joints get STOP_MARGIN beyond theirs), |v| ≤ VELOCITY_BOUND."""
+    q_lo, q_hi = robot.joint_lower.copy(), robot.joint_upper.copy()
+    for stop in robot.stops:
+        q_lo[stop.dof] = stop.lower - STOP_MARGIN
+        q_hi[stop.dof] = stop.upper + STOP_MARGIN
+    v_b = np.full(robot.nv, VELOCITY_BOUND)
+    return np.concatenate([q_lo, -v_b]), np.concatenate([q_hi, v_b])

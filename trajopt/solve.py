@@ -1,0 +1,174 @@
+"""Solve a transcribed problem with IPOPT, CasADi's SQP method or fatrop, and return a plan.
+
+A failed solve is a failure everywhere: ``SolveResult.success`` is False, the status is
+the solver's own, and the command line writes no plan file and exits non-zero.
+
+Hard contacts are solved by homotopy on the complementarity relaxation ε (each stage
+warm-started from the previous one, primal and dual), ending at ``eps_final``.
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import casadi as ca
+import numpy as np
+
+from trajopt.problem import Problem
+from trajopt.schemes import get_scheme
+from trajopt.trajectory import Trajectory
+from trajopt.transcription import Transcription
+
+SOLVERS = ("ipopt", "sqp", "fatrop")
+#: complementarity relaxation schedule (scaled units, see trajopt.contact.base)
+EPS_SCHEDULE = (1e-2, 1e-3, 1e-4, 1e-5, 1e-6)
+
+
+@dataclass
+class SolveResult:
+    """Outcome of one solve. ``trajectory`` is None when no solution was produced."""
+
+    success: bool
+    status: str
+    iterations: int
+    solve_time_s: float
+    cost: float
+    max_defect: float
+    max_dynamics_residual: float
+    max_complementarity: float
+    goal_error_m: float
+    trajectory: Trajectory | None
+    stages: list = field(default_factory=list)
+
+    def summary(self) -> dict:
+        return {k: getattr(self, k) for k in ("success", "status", "iterations", "solve_time_s", "cost",
+                                               "goal_error_m", "max_defect", "max_dynamics_residual",
+                                               "max_complementarity")}
+
+
+def _solver_options(solver: str, verbose: bool, max_iter: int) -> dict:
+    if solver == "ipopt":
+        return {
+            "expand": True,
+            "print_time": False,
+            "ipopt.print_level": 5 if verbose else 0,
+            "ipopt.print_frequency_iter": 10,
+            "ipopt.sb": "yes",
+            "ipopt.max_iter": max_iter,
+            "ipopt.tol": 1e-8,
+            "ipopt.constr_viol_tol": 1e-8,
+            "ipopt.acceptable_tol": 1e-6,
+            "ipopt.acceptable_constr_viol_tol": 1e-7,
+            "ipopt.acceptable_iter": 10,
+            "ipopt.mu_strategy": "monotone",  # measured: fewer iterations than adaptive here
+            "ipopt.mu_init": 1e-2,
+            "ipopt.linear_solver": "mumps",
+        }
+    if solver == "sqp":
+        return {
+            "expand": True,
+            "print_time": False,
+            "print_header": verbose,
+            "print_iteration": verbose,
+            "print_status": False,
+            "max_iter": max_iter,
+            "qpsol": "qrqp",
+            "qpsol_options": {"print_iter": False, "print_header": False, "error_on_fail": False},
+            "tol_pr": 1e-8,
+            "tol_du": 1e-6,
+            "error_on_fail": False,
+        }
+    if solver == "fatrop":
+        return {"expand": True, "print_time": False, "structure_detection": "auto",
+                "fatrop.print_level": 10 if verbose else 0, "fatrop.max_iter": max_iter}
+    raise ValueError(f"unknown solver {solver!r}; allowed: {', '.join(SOLVERS)}")
+
+
+def solve(problem: Problem, scheme: str = "hermite_simpson", solver: str = "ipopt",
+          warm_start: Trajectory | None = None, verbose: bool = False,
+          complementarity: str = "relaxed", eps_final: float = 1e-6, max_iter: int = 3000) -> SolveResult:
+    """Transcribe ``problem`` with ``scheme`` and solve it.
+
+    Args:
+        warm_start: a Trajectory to start from (resampled onto this problem's nodes).
+        complementarity: ``relaxed`` (ε homotopy) or ``penalty`` (elastic mode).
+        eps_final: last ε of the homotopy (hard contacts), scaled units (m, m/s).
+    """
+    sch = get_scheme(scheme)
+    if solver not in SOLVERS:
+        raise ValueError(f"unknown solver {solver!r}; allowed: {', '.join(SOLVERS)}")
+    t_build = time.perf_counter()
+    tr = Transcription(problem, sch, complementarity=complementarity)
+    opts = _solver_options(solver, verbose, max_iter)
+    plugin = {"ipopt": "ipopt", "sqp": "sqpmethod", "fatrop": "fatrop"}[solver]
+    nlp_solver = ca.nlpsol("nlp", plugin, tr.nlp, opts)
+    build_s = time.perf_counter() - t_build
+
+    w0 = tr.initial_guess(warm_start)
+    needs_homotopy = tr.n_products > 0 and complementarity == "relaxed"
+    schedule = [e for e in EPS_SCHEDULE if e > eps_final] + [eps_final] if needs_homotopy else [0.0]
+    lam_x = lam_g = None
+    stages, iterations, t0 = [], 0, time.perf_counter()
+    sol, stats = None, {}
+    for eps in schedule:
+        args = dict(x0=w0, lbx=tr.lbx, ubx=tr.ubx, lbg=tr.lbg, ubg=tr.ubg, p=eps)
+        if lam_x is not None and solver == "ipopt":
+            args.update(lam_x0=lam_x, lam_g0=lam_g)
+        sol = nlp_solver(**args)
+        stats = nlp_solver.stats()
+        it = int(stats.get("iter_count", 0))
+        iterations += it
+        stages.append({"eps": eps, "status": stats.get("return_status", "?"), "iterations": it,
+                       "success": bool(stats.get("success", False))})
+        if verbose and len(schedule) > 1:
+            print(f"  homotopy eps={eps:.0e}: {stages[-1]['status']} after {it} iterations", flush=True)
+        w0 = np.asarray(sol["x"]).ravel()
+        lam_x, lam_g = sol["lam_x"], sol["lam_g"]
+        if not stages[-1]["success"]:
+            break
+        if solver == "ipopt" and len(schedule) > 1:
+            nlp_solver = ca.nlpsol("nlp", plugin, tr.nlp, {**opts, "ipopt.warm_start_init_point": "yes",
+                                                           "ipopt.warm_start_bound_push": 1e-9,
+                                                           "ipopt.warm_start_mult_bound_push": 1e-9,
+                                                           "ipopt.mu_init": 1e-4})
+    solve_s = time.perf_counter() - t0
+    success = bool(stages[-1]["success"])
+    wv = np.asarray(sol["x"]).ravel()
+    arrays = tr.unpack(wv)
+    g = np.asarray(sol["g"]).ravel()
+    kind = tr.g_kind
+    max_defect = float(np.max(np.abs(g[kind == "defect"]))) if np.any(kind == "defect") else 0.0
+    max_res = float(np.max(np.abs(g[kind == "dynamics"]))) * problem.robot.weight  # back to N
+    prods = np.concatenate([arrays["products"].ravel(), arrays["products_mid"].ravel()])
+    max_comp = float(np.max(np.maximum(prods, 0.0))) if prods.size else 0.0
+    goal_err = _goal_error(problem, arrays["q"][-1])
+    status = str(stages[-1]["status"])
+    meta = dict(problem.meta)
+    meta.update({
+        "contact": problem.contact.name, "scheme": sch.name, "solver": solver, "status": status,
+        "success": success, "iterations": iterations, "solve_time_s": solve_s, "build_time_s": build_s,
+        "cost": float(sol["f"]), "nodes": problem.nodes, "duration": float(arrays["t"][-1]),
+        "variable_dt": problem.variable_dt, "complementarity": complementarity if tr.n_products else None,
+        "eps_final": schedule[-1] if tr.n_products else None,
+        "max_defect": max_defect, "max_dynamics_residual": max_res, "max_complementarity": max_comp,
+        "goal_error_m": goal_err,
+        "mjcf_file": f"{problem.robot.robot}/{problem.robot.path.name}",
+        "mjcf_sha256": problem.robot.mjcf_sha256,
+        "joint_names": problem.robot.joint_names, "actuator_names": problem.robot.actuator_names,
+        "contact_sites": [c.name for c in problem.robot.contacts],
+        "x_goal": problem.x_goal.tolist(),
+    })
+    traj = Trajectory(t=arrays["t"], q=arrays["q"], v=arrays["v"], a=arrays["a"], u=arrays["u"],
+                      contact_force=arrays["forces"], qfrc_external=arrays["f_ext"], meta=meta,
+                      u_mid=arrays["u_mid"]) if np.all(np.isfinite(wv)) else None
+    return SolveResult(success=success, status=status, iterations=iterations, solve_time_s=solve_s,
+                       cost=float(sol["f"]), max_defect=max_defect, max_dynamics_residual=max_res,
+                       max_complementarity=max_comp, goal_error_m=goal_err, trajectory=traj, stages=stages)
+
+
+def _goal_error(problem: Problem, q_final: np.ndarray) -> float:
+    """Distance of the final base position (the goal dofs) to the goal, m."""
+    dofs = problem.meta.get("goal_dofs")
+    if not dofs:
+        return float("nan")
+    return float(np.linalg.norm(q_final[dofs] - problem.x_goal[dofs]))

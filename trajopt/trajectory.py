@@ -1,0 +1,162 @@
+"""The one trajectory type that crosses package boundaries (DESIGN.md, "The Trajectory file").
+
+Arrays, with N nodes (all SI units):
+
+================= =============== ===================================================
+key               shape           meaning
+================= =============== ===================================================
+``t``             (N,)            node times, s
+``q``, ``v``      (N, nq)         MuJoCo ``qpos``, ``qvel`` order
+``a``             (N, nv)         accelerations at the nodes from the plan's dynamics
+``u``             (N, nu)         MuJoCo ``ctrl`` order
+``contact_force`` (N, nc, 3)      ground reaction at each contact site, world frame, N
+``qfrc_external`` (N, nv)         every generalised force the plan's model adds to
+                                  MuJoCo's smooth dynamics (contact, mechanical stop)
+``u_mid``         (N-1, nu)       optional: interval-midpoint controls (Hermite-Simpson)
+``meta``          JSON string     robot, task, goal, contact, scheme, solver, status, ...
+================= =============== ===================================================
+
+so that ``M a + qfrc_bias − qfrc_passive = qfrc_actuator + qfrc_external`` at every node.
+Files are written atomically (temporary file in the same folder, then rename).
+"""
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+import zipfile
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+import assets
+
+ARRAY_KEYS = ("t", "q", "v", "a", "u", "contact_force", "qfrc_external")
+
+
+class TrajectoryError(ValueError):
+    """A trajectory file or array set is malformed; the message says what and why."""
+
+
+@dataclass
+class Trajectory:
+    """A planned or simulated motion. See the module docstring for shapes and units."""
+
+    t: np.ndarray
+    q: np.ndarray
+    v: np.ndarray
+    a: np.ndarray
+    u: np.ndarray
+    contact_force: np.ndarray
+    qfrc_external: np.ndarray
+    meta: dict = field(default_factory=dict)
+    u_mid: np.ndarray | None = None
+
+    def __post_init__(self):
+        for key in ARRAY_KEYS:
+            setattr(self, key, np.asarray(getattr(self, key), dtype=float))
+        if self.u_mid is not None:
+            self.u_mid = np.asarray(self.u_mid, dtype=float)
+        self.validate()
+
+    # ------------------------------------------------------------------ checks
+    @property
+    def N(self) -> int:
+        return self.t.shape[0]
+
+    def validate(self) -> None:
+        """Raise TrajectoryError unless every array has the documented shape and is finite."""
+        N = self.t.shape[0] if self.t.ndim == 1 else -1
+        if N < 2:
+            raise TrajectoryError(f"t must be a 1-D array of at least 2 node times, got shape {self.t.shape}")
+        if np.any(np.diff(self.t) <= 0):
+            raise TrajectoryError("node times t must be strictly increasing")
+        nq = self.q.shape[1] if self.q.ndim == 2 else -1
+        nu = self.u.shape[1] if self.u.ndim == 2 else -1
+        nc = self.contact_force.shape[1] if self.contact_force.ndim == 3 else -1
+        expected = {"q": (N, nq), "v": (N, nq), "a": (N, nq), "u": (N, nu),
+                    "contact_force": (N, nc, 3), "qfrc_external": (N, nq)}
+        for key, shape in expected.items():
+            arr = getattr(self, key)
+            if arr.shape != shape or -1 in shape:
+                raise TrajectoryError(f"{key} must have shape {shape} (N={N} nodes), got {arr.shape}")
+        if self.u_mid is not None and self.u_mid.shape != (N - 1, nu):
+            raise TrajectoryError(f"u_mid must have shape {(N - 1, nu)}, got {self.u_mid.shape}")
+        for key in ARRAY_KEYS:
+            if not np.all(np.isfinite(getattr(self, key))):
+                raise TrajectoryError(f"{key} contains NaN or infinite values")
+        robot = self.meta.get("robot")
+        if robot is not None and robot not in assets.ROBOTS:
+            raise TrajectoryError(f"meta robot {robot!r} is unknown; allowed: {', '.join(assets.ROBOTS)}")
+
+    # ------------------------------------------------------------------ sampling
+    @property
+    def duration(self) -> float:
+        return float(self.t[-1] - self.t[0])
+
+    def sample(self, t) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(q(t), v(t), u(t)) at times ``t`` (scalar or (T,)), shapes (T, nq), (T, nv), (T, nu).
+
+        Uses the interpolant of the scheme that produced the plan (cubic Hermite state
+        and quadratic control for Hermite-Simpson); linear for recorded trajectories.
+        Times outside [t_0, t_N] are clamped to the ends.
+        """
+        from trajopt.schemes import SCHEMES
+        from trajopt.schemes.base import Scheme
+
+        scheme = SCHEMES.get(self.meta.get("scheme", ""), Scheme)()
+        return scheme.interpolate(self.t, self.q, self.v, self.a, self.u, self.u_mid, t)
+
+    # ------------------------------------------------------------------ files
+    def save(self, path: str | Path) -> Path:
+        """Write atomically to ``path`` (.npz). Raises OSError-free ValueError on a bad folder."""
+        path = Path(path)
+        folder = path.parent if str(path.parent) else Path(".")
+        if not folder.is_dir():
+            raise ValueError(f"cannot write {str(path)!r}: folder {str(folder)!r} does not exist")
+        arrays = {key: getattr(self, key) for key in ARRAY_KEYS}
+        if self.u_mid is not None:
+            arrays["u_mid"] = self.u_mid
+        arrays["meta"] = np.array(json.dumps(self.meta, sort_keys=True))
+        fd, tmp = tempfile.mkstemp(prefix=".tmp-", suffix=".npz", dir=folder)
+        try:
+            with os.fdopen(fd, "wb") as fh:
+                np.savez(fh, **arrays)
+            os.replace(tmp, path)
+        except BaseException:
+            if os.path.exists(tmp):
+                os.unlink(tmp)
+            raise
+        return path
+
+    @classmethod
+    def load(cls, path: str | Path, check_mjcf: bool = True) -> "Trajectory":
+        """Read and check a trajectory file.
+
+        Raises TrajectoryError if the file is missing, not a trajectory, truncated, has
+        wrong shapes, or (``check_mjcf``) was planned for an MJCF that has changed since.
+        """
+        path = Path(path)
+        if not path.is_file():
+            raise TrajectoryError(f"plan file {str(path)!r} does not exist")
+        try:
+            with np.load(path, allow_pickle=False) as data:
+                missing = [k for k in (*ARRAY_KEYS, "meta") if k not in data.files]
+                if missing:
+                    raise TrajectoryError(f"{str(path)!r} is not a trajectory file: missing {', '.join(missing)}")
+                arrays = {k: data[k] for k in ARRAY_KEYS}
+                u_mid = data["u_mid"] if "u_mid" in data.files else None
+                meta = json.loads(str(data["meta"]))
+        except TrajectoryError:
+            raise
+        except (zipfile.BadZipFile, OSError, ValueError, EOFError, KeyError) as exc:
+            raise TrajectoryError(f"{str(path)!r} is corrupt or truncated ({type(exc).__name__})") from None
+        traj = cls(**arrays, meta=meta, u_mid=u_mid)
+        if check_mjcf and meta.get("robot") is not None:
+            current = assets.mjcf_sha256(meta["robot"])
+            if meta.get("mjcf_sha256") != current:
+                raise TrajectoryError(
+                    f"{str(path)!r} was planned for a different MJCF of {meta['robot']} "
+                    f"(sha256 {str(meta.get('mjcf_sha256'))[:12]}…, now {current[:12]}…); re-plan it")
+        return traj

@@ -1,0 +1,305 @@
+"""Direct transcription of a ``Problem`` with a ``Scheme`` into a CasADi NLP (report eq. 2).
+
+Decision variables, stagewise (node k, then its interval's midpoint for Hermite-Simpson):
+
+    y = { x_k = (q_k, v_k), a_k, u_k, z_k, [x_c, a_c, u_c, z_c], [ΔT_k] }
+
+``a`` are the accelerations and ``z`` the contact model's own variables (hard contacts:
+the scaled contact forces, the report's augmented control). Dynamics are imposed in the
+implicit form at every point,
+
+    M(q) a + bias(q, v) − passive(q, v) − actuator(q, v, u) − stop(q, v) − J_c(q)ᵀ λ = 0,
+
+which equals the report's ẋ = f(x, u, λ) with f = (v, a) but needs no inverse of M and
+keeps the NLP sparse; the scheme's defects ζ then link the points with f = (v, a).
+
+Complementarity products p ≤ 0 of hard contacts are relaxed to p ≤ ε (``relaxed``, ε is
+an NLP parameter driven to ~1e-6 by homotopy) or to p ≤ s with a slack s ≥ 0 penalised
+by ρ·Σs in the cost (``penalty``, the elastic mode).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from trajopt.problem import Problem
+from trajopt.schemes.base import Scheme
+
+COMPLEMENTARITY_MODES = ("relaxed", "penalty")
+#: accelerations enter the NLP divided by this (m/s², rad/s²): keeps the variables O(1)
+ACCEL_SCALE = 10.0
+
+
+@dataclass
+class _Block:
+    """Index ranges of one transcription point's variables inside y."""
+
+    x: slice
+    a: slice
+    u: slice
+    z: slice
+    s: slice | None = None
+
+
+class Transcription:
+    """The NLP for ``problem`` transcribed by ``scheme``.
+
+    Attributes:
+        nlp: dict with ``x`` (decision vector y), ``f`` (cost), ``g`` (constraints), ``p`` (ε).
+        lbx, ubx, lbg, ubg: bounds, numpy arrays.
+        nodes, mids: per node / per interval midpoint, the ``_Block`` of indices.
+    """
+
+    def __init__(self, problem: Problem, scheme: Scheme, complementarity: str = "relaxed",
+                 penalty_weight: float = 1e3):
+        if complementarity not in COMPLEMENTARITY_MODES:
+            raise ValueError(f"unknown complementarity mode {complementarity!r}; allowed: {', '.join(COMPLEMENTARITY_MODES)}")
+        self.problem, self.scheme = problem, scheme
+        self.mode = complementarity
+        self.penalty_weight = penalty_weight
+        r = problem.robot
+        self.nx, self.nv, self.nu = r.nx, r.nv, r.nu
+        self.nz = problem.contact.n_vars
+        half = (problem.u_upper - problem.u_lower) / 2
+        self.u_scale = np.where(np.isfinite(half) & (half > 0), half, 1.0)
+        self._point = self._point_function()
+        self.n_products = self._point.size1_out(3)
+        self._w, self._lbw, self._ubw, self._scale = [], [], [], []
+        self._size = 0
+        self._g, self._lbg, self._ubg = [], [], []
+        self._g_kind = []
+        self.eps = ca.SX.sym("eps")
+        self._build()
+
+    # ------------------------------------------------------------------ building blocks
+    def _point_function(self) -> ca.Function:
+        """(q, v, a, u, z) ↦ (dynamics residual, forces, inequalities, products, f_ext)."""
+        p, r, c = self.problem, self.problem.robot, self.problem.contact
+        q, v, a = ca.SX.sym("q", r.nq), ca.SX.sym("v", r.nv), ca.SX.sym("a", r.nv)
+        u, z = ca.SX.sym("u", r.nu), ca.SX.sym("z", c.n_vars)
+        F = c.forces(q, v, z)
+        f_ext = r.stop(q, v)
+        if r.nc:
+            f_ext = f_ext + r.site_jac(q).T @ F
+        # residual scaled by the robot's weight: O(1) rows help the NLP solver's conditioning
+        res = r.inverse_residual(q, v, a, u, f_ext) / r.weight
+        return ca.Function("point", [q, v, a, u, z],
+                           [res, F, c.inequalities(q, v, z), c.products(q, v, z), f_ext],
+                           ["q", "v", "a", "u", "z"], ["residual", "forces", "ineq", "products", "f_ext"])
+
+    def _var(self, name, n, lb, ub, scale=1.0) -> slice:
+        """Append n decision variables y = value / scale; returns their index range."""
+        scale = np.broadcast_to(np.asarray(scale, float), (n,)).copy()
+        sym = ca.SX.sym(name, n)
+        self._w.append(sym)
+        self._scale.append(scale)
+        self._lbw.append(np.broadcast_to(np.asarray(lb, float), (n,)) / scale)
+        self._ubw.append(np.broadcast_to(np.asarray(ub, float), (n,)) / scale)
+        sl = slice(self._size, self._size + n)
+        self._size += n
+        return sl
+
+    def _con(self, expr, lb, ub, kind):
+        n = expr.shape[0]
+        if n == 0:
+            return
+        self._g.append(expr)
+        self._lbg.append(np.broadcast_to(np.asarray(lb, float), (n,)).copy())
+        self._ubg.append(np.broadcast_to(np.asarray(ub, float), (n,)).copy())
+        self._g_kind += [kind] * n
+
+    def _point_vars(self, tag: str, first: bool = False) -> _Block:
+        p = self.problem
+        lo, hi = p.x_lower.copy(), p.x_upper.copy()
+        if first:
+            lo, hi = p.x0, p.x0
+        x = self._var(f"x{tag}", self.nx, lo, hi)
+        a = self._var(f"a{tag}", self.nv, -np.inf, np.inf, ACCEL_SCALE)
+        u = self._var(f"u{tag}", self.nu, p.u_lower, p.u_upper, self.u_scale)
+        zl, zu = p.contact.bounds()
+        z = self._var(f"z{tag}", self.nz, zl, zu)
+        s = None
+        if self.mode == "penalty" and self.n_products:
+            s = self._var(f"s{tag}", self.n_products, 0.0, np.inf)
+        return _Block(x, a, u, z, s)
+
+    # ------------------------------------------------------------------ the NLP
+    def _build(self) -> None:
+        p, scheme = self.problem, self.scheme
+        N = p.nodes
+        self.nodes, self.mids, self.dt_index = [], [], []
+        for k in range(N):
+            self.nodes.append(self._point_vars(f"_{k}", first=(k == 0)))
+            if k < N - 1:
+                if scheme.uses_midpoint:
+                    self.mids.append(self._point_vars(f"_c{k}"))
+                if p.variable_dt:
+                    lo, hi = p.dt_range
+                    self.dt_index.append(self._var(f"dt_{k}", 1, lo * p.h_nominal, hi * p.h_nominal))
+        self.scale = np.concatenate(self._scale)
+        self.w = ca.vertcat(*self._w)
+        w = self.w * ca.DM(self.scale)  # physical values of the decision variables
+
+        def f_of(b):
+            return ca.vertcat(w[b.x][self.nv:], w[b.a])
+
+        def point_outputs(b):
+            x = w[b.x]
+            return self._point(x[: self.nv], x[self.nv:], w[b.a], w[b.u], w[b.z])
+
+        def add_point_constraints(b):
+            res, _, ineq, prod, _ = point_outputs(b)
+            self._con(res, 0.0, 0.0, "dynamics")
+            self._con(ineq, 0.0, np.inf, "contact")
+            if self.n_products:
+                if self.mode == "relaxed":
+                    self._con(prod - self.eps, -np.inf, 0.0, "complementarity")
+                else:
+                    self._con(prod - w[b.s], -np.inf, 0.0, "complementarity")
+
+        Qd, xg = ca.DM(p.Q), ca.DM(p.x_goal)
+        Rd = ca.DM(p.R)
+
+        def running(b):
+            e = w[b.x] - xg
+            uu = w[b.u]
+            return ca.dot(Qd * e, e) + ca.dot(Rd * uu, uu)
+
+        cost = 0
+        for k in range(N):
+            add_point_constraints(self.nodes[k])
+            if k < N - 1:
+                b0, b1 = self.nodes[k], self.nodes[k + 1]
+                h = w[self.dt_index[k]] if p.variable_dt else p.h_nominal
+                mid = self.mids[k] if scheme.uses_midpoint else None
+                if mid is not None:
+                    add_point_constraints(mid)
+                x_c = w[mid.x] if mid else None
+                f_c = f_of(mid) if mid else None
+                for d in scheme.defects(w[b0.x], w[b1.x], f_of(b0), f_of(b1), h, x_c, f_c):
+                    self._con(d, 0.0, 0.0, "defect")
+                cost += scheme.quadrature(running(b0), running(b1), h, running(mid) if mid else None)
+                du = w[b1.u] - w[b0.u]
+                cost += ca.dot(ca.DM(p.R_rate) * du, du) / h
+        if p.variable_dt and p.fixed_duration:
+            self._con(ca.sum1(ca.vertcat(*[w[i] for i in self.dt_index])) - p.duration, 0.0, 0.0, "duration")
+        e_N = w[self.nodes[-1].x] - xg
+        cost += ca.dot(ca.DM(p.H) * e_N, e_N)
+        if self.mode == "penalty" and self.n_products:
+            slacks = [w[b.s] for b in self.nodes + self.mids]
+            cost += self.penalty_weight * ca.sum1(ca.vertcat(*slacks))
+        self.cost = cost
+        self.nlp = {"x": self.w, "f": cost, "g": ca.vertcat(*self._g), "p": self.eps}
+        self.lbx, self.ubx = np.concatenate(self._lbw), np.concatenate(self._ubw)
+        self.lbg, self.ubg = np.concatenate(self._lbg), np.concatenate(self._ubg)
+        self.g_kind = np.array(self._g_kind)
+
+    # ------------------------------------------------------------------ guesses
+    def node_times(self, wv: np.ndarray | None = None) -> np.ndarray:
+        p = self.problem
+        if p.variable_dt and wv is not None:
+            dts = np.array([wv[i][0] for i in self.dt_index])
+            return np.concatenate([[0.0], np.cumsum(dts)])
+        return np.linspace(0.0, p.duration, p.nodes)
+
+    def initial_guess(self, warm=None) -> np.ndarray:
+        """y0: linear interpolation from start to goal, or a ``Trajectory`` resampled (warm start)."""
+        p = self.problem
+        w0 = np.zeros(self._size)
+        t_nodes = self.node_times()
+        t_mids = (t_nodes[:-1] + t_nodes[1:]) / 2
+        r = p.robot
+
+        def fill(b: _Block, t):
+            if warm is not None:
+                q, v, u = (arr[0] for arr in warm.sample(t))
+                x = np.concatenate([q, v])
+                a = _interp_rows(warm.t, warm.a, t)
+                z = self._contact_guess_from(warm, t, q)
+            else:
+                s = t / p.duration
+                x = (1 - s) * p.x0 + s * p.x_goal
+                x[r.nv:] = (p.x_goal[: r.nv] - p.x0[: r.nv]) / p.duration
+                u = _neutral_controls(r, x[: r.nv])
+                z = p.contact.guess(x[: r.nv])
+                x = np.clip(x, p.x_lower, p.x_upper)
+                # accelerations consistent with the guessed state: zero dynamics residual
+                _, _, _, _, f_ext = self._point(x[: r.nv], x[r.nv:], np.zeros(r.nv), u, z)
+                a = np.asarray(r.forward_dynamics(x[: r.nv], x[r.nv:], u, f_ext)).ravel()
+            sc = self.scale
+            w0[b.x] = np.clip(x / sc[b.x], self.lbx[b.x], self.ubx[b.x])
+            w0[b.a] = a / sc[b.a]
+            w0[b.u] = np.clip(u / sc[b.u], self.lbx[b.u], self.ubx[b.u])
+            w0[b.z] = np.clip(z / sc[b.z], self.lbx[b.z], self.ubx[b.z])
+
+        for k, b in enumerate(self.nodes):
+            fill(b, t_nodes[k])
+        for k, b in enumerate(self.mids):
+            fill(b, t_mids[k])
+        for i in self.dt_index:
+            w0[i] = p.h_nominal
+        return w0
+
+    def _contact_guess_from(self, warm, t, q):
+        """Hard-contact variables from a warm-start trajectory's contact forces (scaled by W)."""
+        c = self.problem.contact
+        if not c.hard:
+            return np.zeros(c.n_vars)
+        F = _interp_rows(warm.t, warm.contact_force.reshape(warm.N, -1), t).reshape(-1, 3) / c.W
+        z = np.zeros(c.n_vars)
+        for i in range(c.nc):
+            base = i * c.per_contact
+            z[base] = max(F[i, 2], 0.0)
+            for j, axis in enumerate(c.axes):
+                if c.name == "hard_noslip":
+                    z[base + 1 + j] = F[i, axis]
+                else:
+                    z[base + 1 + 3 * j] = max(F[i, axis], 0.0)
+                    z[base + 2 + 3 * j] = max(-F[i, axis], 0.0)
+        return z
+
+    # ------------------------------------------------------------------ solution
+    def unpack(self, wv: np.ndarray) -> dict:
+        """Arrays of the solution: t (N,), q, v, a (N, nv), u (N, nu), z (N, nz), forces
+        (N, nc, 3), f_ext (N, nv), plus the midpoint controls u_mid (N-1, nu) if any."""
+        wv = np.asarray(wv, dtype=float).ravel() * self.scale  # physical values
+        nv = self.nv
+        out = {k: [] for k in ("q", "v", "a", "u", "z", "forces", "f_ext", "products")}
+        for b in self.nodes:
+            x = wv[b.x]
+            _, F, _, prod, fext = self._point(x[:nv], x[nv:], wv[b.a], wv[b.u], wv[b.z])
+            out["q"].append(x[:nv])
+            out["v"].append(x[nv:])
+            out["a"].append(wv[b.a])
+            out["u"].append(wv[b.u])
+            out["z"].append(wv[b.z])
+            out["forces"].append(np.asarray(F).reshape(-1, 3))
+            out["f_ext"].append(np.asarray(fext).ravel())
+            out["products"].append(np.asarray(prod).ravel())
+        result = {k: np.array(v) for k, v in out.items()}
+        result["forces"] = result["forces"].reshape(len(self.nodes), self.problem.robot.nc, 3)
+        result["u_mid"] = np.array([wv[b.u] for b in self.mids]) if self.mids else None
+        mids_prod = [np.asarray(self._point(wv[b.x][:nv], wv[b.x][nv:], wv[b.a], wv[b.u], wv[b.z])[3]).ravel()
+                     for b in self.mids]
+        result["products_mid"] = np.array(mids_prod) if mids_prod else np.zeros((0, self.n_products))
+        result["t"] = self.node_times(wv)
+        return result
+
+
+def _interp_rows(t_src, rows, t):
+    rows = np.asarray(rows, dtype=float)
+    return np.array([np.interp(t, t_src, rows[:, j]) for j in range(rows.shape[1])])
+
+
+def _neutral_controls(robot, q) -> np.ndarray:
+    """Controls that exert no actuator force at q: 0 for motors, the joint position for
+    position (series-spring) actuators."""
+    m = robot.mj
+    u = np.zeros(robot.nu)
+    for a in range(robot.nu):
+        if m.actuator_biasprm[a, 1] != 0 and m.actuator_gainprm[a, 0] != 0:
+            d = m.jnt_dofadr[m.actuator_trnid[a, 0]]
+            u[a] = -m.actuator_biasprm[a, 1] * q[d] / m.actuator_gainprm[a, 0]
+    return u
