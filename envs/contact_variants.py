@@ -37,6 +37,8 @@ from ``<custom><numeric name="stop_spring">`` (N/m, N·s/m) and ``κ_s`` from
 """
 from __future__ import annotations
 
+import math
+
 import mujoco
 import numpy as np
 
@@ -146,7 +148,7 @@ class ContactVariant:
 
     name = "base"
     external = False
-    #: physics steps per MJCF timestep (the variant divides ``opt.timestep`` by it)
+    #: physics steps per MJCF timestep (an external variant divides ``opt.timestep`` by it)
     substeps = 1
 
     def configure(self, model: mujoco.MjModel) -> None:
@@ -198,12 +200,49 @@ class MujocoElliptic(ContactVariant):
         model.opt.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
 
 
+def effective_masses(model: mujoco.MjModel, site_ids, dof_ids=()) -> tuple[np.ndarray, np.ndarray]:
+    """Operational-space masses at the ``home`` keyframe (``qpos0`` if there is none), kg:
+    per foot site ``(m_tangential, m_normal)`` = 1 / (J M⁻¹ Jᵀ) on the x/y (smallest) and z
+    diagonals, and per dof ``1 / (M⁻¹)_rr``. The inertia the explicit forces push against."""
+    d = mujoco.MjData(model)
+    key = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_KEY, "home")
+    if key >= 0:
+        mujoco.mj_resetDataKeyframe(model, d, key)
+    mujoco.mj_forward(model, d)
+    M = np.zeros((model.nv, model.nv))
+    mujoco.mj_fullM(model, d, M)  # MuJoCo 4: (m, d, dst)
+    Minv = np.linalg.inv(M)
+    feet = []
+    for s in site_ids:
+        jac = np.zeros((3, model.nv))
+        mujoco.mj_jacSite(model, d, jac, None, s)
+        lam_inv = np.diag(jac @ Minv @ jac.T)
+        tangential = max(lam_inv[0], lam_inv[1])
+        feet.append((1.0 / tangential, 1.0 / lam_inv[2]))
+    return np.array(feet), np.array([1.0 / Minv[i, i] for i in dof_ids])
+
+
 class _ExternalGround(ContactVariant):
     """Shared part of the two external-force ground models: MuJoCo contact of the foot geoms
-    off, per-foot gap and velocity, force written to ``xfrc_applied`` of the foot's body as a force at the
-    site plus the torque ``(p_site − p_com) × F`` about the body's centre of mass."""
+    off, per-foot gap and velocity, force written to ``xfrc_applied`` of the foot's body as a
+    force at the site plus the torque ``(p_site − p_com) × F`` about the body's centre of mass.
+
+    Time step. These forces are evaluated once per physics step from the state at its start,
+    i.e. explicitly, while MuJoCo integrates its own joint damping implicitly. A law of
+    damping slope ``c`` (N·s/m) on an effective mass ``m`` makes the velocity overshoot zero in
+    one step (chatter) when ``c·h/m > 1`` and diverge past 2; a stiffness ``k`` needs
+    ``√(k/m)·h`` well below 2. :meth:`choose_substeps` therefore divides the MJCF timestep by
+    the smallest integer ``n`` (:attr:`substeps`, ≤ 16) with ``c·h/m ≤ 0.8`` and
+    ``√(k/m)·h ≤ 0.5`` for every law of the variant, with the masses of
+    :func:`effective_masses` at the home keyframe and the stance load (weight / number of
+    feet) for the tanh friction slope. The environment keeps its control period
+    (``frame_skip`` × ``substeps`` physics steps).
+    """
 
     external = True
+    DAMPING_LIMIT = 0.8
+    STIFFNESS_LIMIT = 0.5
+    MAX_SUBSTEPS = 16
 
     def configure(self, model):
         super().configure(model)
@@ -216,7 +255,24 @@ class _ExternalGround(ContactVariant):
         if len(set(self.body_ids.tolist())) != len(self.body_ids):
             raise ValueError("two foot sites on one body are not supported")
         self._vel = np.zeros(6)
-        self._sphere_size = 0.0
+        self.stance_load = float(model.body_subtreemass[0] * -model.opt.gravity[2]) / len(self.site_ids)
+
+    def explicit_laws(self, model) -> list[tuple[str, float, float, float]]:
+        """``(name, damping slope N·s/m, stiffness N/m, effective mass kg)`` of each law."""
+        raise NotImplementedError
+
+    def choose_substeps(self, model) -> int:
+        """Smallest substep count meeting the limits above (see the class docstring)."""
+        h = model.opt.timestep
+        n = 1
+        for _, c, k, m in self.explicit_laws(model):
+            n = max(n, math.ceil(c * h / (m * self.DAMPING_LIMIT) - 1e-12),
+                    math.ceil(math.sqrt(k / m) * h / self.STIFFNESS_LIMIT - 1e-12))
+        return min(n, self.MAX_SUBSTEPS)
+
+    def _set_substeps(self, model) -> None:
+        self.substeps = self.choose_substeps(model)
+        model.opt.timestep = model.opt.timestep / self.substeps
 
     def _force(self, i: int, phi: float, vel: np.ndarray) -> np.ndarray:
         raise NotImplementedError
@@ -242,22 +298,19 @@ class SmoothContact(_ExternalGround):
     ``leg``), MuJoCo's joint limit switched off and replaced by :func:`smooth_stop_force`
     (written to ``qfrc_applied`` of that dof).
 
-    Time step: the tanh friction acts like a viscous damper of slope ``μ λ_n / υ̂`` (≈ 1000 N·s/m
-    for a standing hopper) on a foot of ≈ 0.34 kg effective mass; updated explicitly once per
-    physics step at the MJCF's 2 ms it chatters (the foot velocity flips sign every step). This
-    variant therefore integrates with ``opt.timestep / 8`` = 0.25 ms (:attr:`substeps` = 8),
-    where the slope·dt/mass is ≈ 0.7; the environment keeps its control period.
+    Time step: the tanh friction is a viscous damper of slope ``μ λ_n / υ̂`` near zero slip; with
+    the first soft-contact numbers (υ̂ = 0.05 m/s, 0.3 kg shank) that was ≈ 1000 N·s/m on a
+    0.34 kg foot, and at the MJCF's 2 ms the foot velocity flipped sign every step. The
+    substep rule of :class:`_ExternalGround` covers it (it chose 8 then).
 
     The normal force has no damping term (the report's law is purely elastic), so a robot
     without its own damping (the biped's straight legs) keeps bouncing a little.
     """
 
     name = "smooth"
-    substeps = 8
 
     def configure(self, model):
         super().configure(model)
-        model.opt.timestep = model.opt.timestep / self.substeps
         self.f0, self.kappa, self.upsilon_hat = _numeric(model, "soft_contact")[:3]
         self.stops = []
         joints = stop_joint_ids(model)
@@ -272,6 +325,17 @@ class SmoothContact(_ExternalGround):
                                    float(r_min), float(r_max), float(k_stop), float(b_stop), kappa_s))
                 model.jnt_limited[j] = 0
         self.last_stop_force = np.zeros(len(self.stops))
+        self._set_substeps(model)
+
+    def explicit_laws(self, model):
+        feet, dofs = effective_masses(model, self.site_ids, [s[1] for s in self.stops])
+        laws = []
+        for i, (m_t, m_n) in enumerate(feet):
+            laws.append(("tanh friction", self.mu[i] * self.stance_load / self.upsilon_hat, 0.0, m_t))
+            laws.append(("softplus normal", 0.0, self.kappa, m_n))  # max slope of λ_n is κ
+        for (_, _, _, _, k, b, _), m_r in zip(self.stops, dofs):
+            laws.append(("smooth stop", b, k, m_r))
+        return laws
 
     def _force(self, i, phi, vel):
         ln = float(softplus_normal_force(phi, self.f0, self.kappa))
@@ -289,10 +353,10 @@ class SmoothContact(_ExternalGround):
 class SpringDamperContact(_ExternalGround):
     """``spring_damper``: the report's non-smooth ground (:func:`spring_damper_force`).
 
-    ``k`` = the MJCF's smooth-contact κ (the linear spring that the softplus approximates:
-    20 000 N/m for the hoppers, 40 000 N/m for the biped), ``b`` = :attr:`damping`
-    = 100 N·s/m (bounded by the explicit force update: ``b·dt/m_foot`` must stay well below 2
-    for the 0.3 kg shank at dt = 2 ms). The stop stays MuJoCo's joint limit."""
+    ``k`` = the MJCF's smooth-contact κ (the linear spring that the softplus approximates, so
+    both external models have the same stiffness), ``b`` = :attr:`damping` = 100 N·s/m in
+    both directions (the explicit update needs ``b·h/m_foot`` < 1: 0.59 for a 0.34 kg foot at
+    2 ms; the substep rule checks it). The stop stays MuJoCo's joint limit."""
 
     name = "spring_damper"
     damping = 100.0
@@ -301,6 +365,15 @@ class SpringDamperContact(_ExternalGround):
         super().configure(model)
         self.k = float(_numeric(model, "soft_contact")[1])
         self.b = self.damping
+        self._set_substeps(model)
+
+    def explicit_laws(self, model):
+        feet, _ = effective_masses(model, self.site_ids)
+        laws = []
+        for m_t, m_n in feet:
+            laws.append(("tangential damper", self.b, 0.0, m_t))
+            laws.append(("normal spring-damper", self.b, self.k, m_n))
+        return laws
 
     def _force(self, i, phi, vel):
         return spring_damper_force(phi, vel, self.k, self.b)
