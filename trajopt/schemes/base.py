@@ -18,6 +18,8 @@ class Scheme:
     uses_midpoint: bool = False
     #: order of the global error (for documentation and the convergence test)
     order: int = 1
+    #: the command line multiplies a task's default node count by this
+    default_node_factor: int = 1
 
     def defects(self, x_k, x_k1, f_k, f_k1, h, x_c=None, f_c=None) -> list:
         """List of (nx,) expressions that vanish when the interval obeys the scheme."""

@@ -1,4 +1,10 @@
-"""Forward (explicit) Euler: ζ = x_{k+1} − x_k − ΔT_k f(x_k, u_k). First order."""
+"""Forward (explicit) Euler: ζ = x_{k+1} − x_k − ΔT_k f(x_k, u_k). First order.
+
+Explicit Euler is only stable for ΔT ω < 2 on an oscillation of frequency ω; the stiff
+soft contact (foot on a κ = 1e4 N/m ground: ω ≈ 110 rad/s) needs ΔT < 18 ms, so the
+command line uses twice the task's default nodes with this scheme (measured: the
+planar hop is infeasible at N = 50, solves at N = 100).
+"""
 from __future__ import annotations
 
 from trajopt.schemes.base import Scheme, _locate
@@ -7,6 +13,7 @@ from trajopt.schemes.base import Scheme, _locate
 class ForwardEuler(Scheme):
     name = "forward_euler"
     order = 1
+    default_node_factor = 2
 
     def defects(self, x_k, x_k1, f_k, f_k1, h, x_c=None, f_c=None):
         return [x_k1 - x_k - h * f_k]

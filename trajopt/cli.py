@@ -1,0 +1,195 @@
+"""Command line of the planner (DESIGN.md, "Command line").
+
+    python -m trajopt list [--json]
+    python -m trajopt solve --robot planar_hopper [--task hop_forward] [--contact soft]
+        [--scheme hermite_simpson] [--solver ipopt] [--nodes N] [--goal-x X] [--goal-y Y]
+        [--duration T] [--initial-height H] [--variable-dt] [--warm-start PLAN]
+        [--out plans/plan.npz] [--plot F.png] [--json]
+
+Exit codes: 0 solved (plan written), 1 the solver failed (nothing written), 2 bad input.
+With ``--json`` the last line of stdout is one JSON object and the solver is quiet.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from pathlib import Path
+
+import assets
+from assets.tasks import TASKS
+
+EXIT_OK, EXIT_FAILED, EXIT_USAGE = 0, 1, 2
+
+
+class UsageError(ValueError):
+    """Bad input from the user: printed as one line, exit code 2."""
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):  # argparse's own errors: one line, exit 2
+        raise UsageError(message)
+
+
+def _finite(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"{text!r} is not a finite number")
+    return value
+
+
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+    if value < 2:
+        raise argparse.ArgumentTypeError(f"nodes must be at least 2, got {value}")
+    return value
+
+
+def _positive(text: str) -> float:
+    value = _finite(text)
+    if value <= 0:
+        raise argparse.ArgumentTypeError(f"must be positive, got {text}")
+    return value
+
+
+def build_parser() -> argparse.ArgumentParser:
+    from trajopt.contact import CONTACT_MODELS
+    from trajopt.schemes import SCHEMES
+    from trajopt.solve import SOLVERS
+
+    parser = _Parser(prog="python -m trajopt", description="Trajectory optimisation through contact.")
+    sub = parser.add_subparsers(dest="command", parser_class=_Parser)
+    ls = sub.add_parser("list", help="robots, tasks, contact models, schemes, solvers")
+    ls.add_argument("--json", action="store_true")
+
+    s = sub.add_parser("solve", help="plan one task")
+    s.add_argument("--robot", required=True, choices=assets.ROBOTS)
+    s.add_argument("--task", default=None)
+    s.add_argument("--contact", default="soft", choices=list(CONTACT_MODELS))
+    s.add_argument("--scheme", default="hermite_simpson", choices=list(SCHEMES))
+    s.add_argument("--solver", default="ipopt", choices=list(SOLVERS))
+    s.add_argument("--nodes", type=_positive_int, default=None, help="number of nodes N (default: the task's)")
+    s.add_argument("--goal-x", type=_finite, default=None, help="goal of the base in x, m")
+    s.add_argument("--goal-y", type=_finite, default=None, help="goal of the base in y, m (hopper3d)")
+    s.add_argument("--duration", type=_positive, default=None, help="horizon, s")
+    s.add_argument("--initial-height", type=_finite, default=None, help="foot clearance at t=0, m")
+    s.add_argument("--variable-dt", action="store_true", help="interval lengths as decision variables")
+    s.add_argument("--complementarity", default="relaxed", choices=["relaxed", "penalty"])
+    s.add_argument("--warm-start", default=None, help="a plan (.npz) to start from")
+    s.add_argument("--max-iter", type=_positive_int, default=3000)
+    s.add_argument("--out", default=None, help="plan file to write (.npz); default plans/<robot>_<contact>_<scheme>.npz")
+    s.add_argument("--plot", default=None, help="write report-style figures to this PNG")
+    s.add_argument("--json", action="store_true", help="quiet; one JSON object on the last line of stdout")
+    return parser
+
+
+def cmd_list(args) -> int:
+    from trajopt.contact import CONTACT_MODELS
+    from trajopt.schemes import SCHEMES
+    from trajopt.solve import SOLVERS
+
+    info = {"robots": list(assets.ROBOTS), "tasks": {r: list(t) for r, t in TASKS.items()},
+            "contact_models": list(CONTACT_MODELS), "schemes": list(SCHEMES), "solvers": list(SOLVERS)}
+    if args.json:
+        print(json.dumps(info))
+    else:
+        for key, value in info.items():
+            print(f"{key}: {value}")
+    return EXIT_OK
+
+
+def _goal_from_args(args, task) -> list | None:
+    if args.goal_x is None and args.goal_y is None:
+        return None
+    goal = list(task.goal)
+    if args.goal_x is not None:
+        goal[0] = args.goal_x
+    if args.goal_y is not None:
+        if len(goal) < 2:
+            raise UsageError(f"--goal-y is only for robots that move in y (hopper3d); {args.robot} is planar")
+        goal[1] = args.goal_y
+    return goal
+
+
+def _check_writable(path: Path, flag: str) -> None:
+    folder = path.parent if str(path.parent) else Path(".")
+    if folder.exists() and not folder.is_dir():
+        raise UsageError(f"{flag} {str(path)!r}: {str(folder)!r} is not a folder")
+    if path.exists() and path.is_dir():
+        raise UsageError(f"{flag} {str(path)!r} is a folder, not a file")
+
+
+def cmd_solve(args) -> int:
+    from assets.tasks import get_task
+    from trajopt.problem import Problem
+    from trajopt.schemes import get_scheme
+    from trajopt.solve import solve
+    from trajopt.trajectory import Trajectory
+
+    task = get_task(args.robot, args.task)
+    goal = _goal_from_args(args, task)
+    out = Path(args.out) if args.out else Path("plans") / f"{args.robot}_{args.contact}_{args.scheme}.npz"
+    if out.suffix != ".npz":
+        raise UsageError(f"--out {str(out)!r} must end in .npz")
+    _check_writable(out, "--out")
+    if args.plot:
+        _check_writable(Path(args.plot), "--plot")
+    warm = None
+    if args.warm_start:
+        warm = Trajectory.load(args.warm_start)
+        if warm.meta.get("robot") != args.robot:
+            raise UsageError(f"--warm-start plan is for robot {warm.meta.get('robot')!r}, not {args.robot!r}")
+    nodes = args.nodes if args.nodes is not None else task.nodes * get_scheme(args.scheme).default_node_factor
+    problem = Problem.for_task(args.robot, task.name, contact=args.contact, goal=goal, duration=args.duration,
+                               nodes=nodes, initial_height=args.initial_height, variable_dt=args.variable_dt)
+    verbose = not args.json
+    if verbose:
+        print(f"solving {args.robot}/{task.name}: contact={args.contact} scheme={args.scheme} "
+              f"solver={args.solver} N={nodes} T={problem.duration:g}s goal={problem.meta['goal']}", flush=True)
+    result = solve(problem, scheme=args.scheme, solver=args.solver, warm_start=warm, verbose=verbose,
+                   complementarity=args.complementarity, max_iter=args.max_iter)
+    written = None
+    if result.success and result.trajectory is not None:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        written = str(result.trajectory.save(out))
+        if args.plot:
+            from trajopt.plots import plot_plan
+            plot_plan(result.trajectory, args.plot)
+    summary = {"robot": args.robot, "task": task.name, "contact": args.contact, "scheme": args.scheme,
+               "solver": args.solver, "nodes": nodes, "status": result.status, "success": result.success,
+               "iterations": result.iterations, "solve_time_s": round(result.solve_time_s, 4),
+               "cost": result.cost, "goal_error_m": result.goal_error_m, "max_defect": result.max_defect,
+               "max_complementarity": result.max_complementarity, "plan": written}
+    if args.json:
+        print(json.dumps(summary))
+    else:
+        verdict = "solved" if result.success else "FAILED"
+        print(f"{verdict}: {result.status} in {result.iterations} iterations, {result.solve_time_s:.2f} s; "
+              f"cost {result.cost:.4g}, goal error {result.goal_error_m * 100:.2f} cm, "
+              f"max defect {result.max_defect:.1e}, max complementarity {result.max_complementarity:.1e}")
+        print(f"plan: {written}" if written else "no plan written (the solve failed)")
+    return EXIT_OK if result.success else EXIT_FAILED
+
+
+def main(argv: list[str] | None = None) -> int:
+    from trajopt.trajectory import TrajectoryError
+
+    parser = build_parser()
+    try:
+        args = parser.parse_args(argv)
+        if args.command is None:
+            raise UsageError("a command is required: list or solve")
+        return {"list": cmd_list, "solve": cmd_solve}[args.command](args)
+    except (UsageError, TrajectoryError, ValueError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    except KeyboardInterrupt:
+        print("interrupted: nothing written", file=sys.stderr)
+        return 130
