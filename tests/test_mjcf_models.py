@@ -128,3 +128,15 @@ def test_contact_variants_change_what_they_say():
         assert bool(m.jnt_limited[leg]) == (name == "spring_damper")
     with pytest.raises(ValueError, match="allowed: mujoco, mujoco_stiff"):
         make_contact("bullet", _load("biped"))
+
+
+def test_readme_numbers_are_those_of_the_compiled_models():
+    """assets/mjcf/README.md's generated tables equal what the compiled MjModels say."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    run = subprocess.run([sys.executable, str(root / "scripts" / "mjcf_tables.py"), "--check"],
+                         capture_output=True, text=True)
+    assert run.returncode == 0, run.stderr
