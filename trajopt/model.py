@@ -142,8 +142,10 @@ class RobotModel:
 
     @cached_property
     def weight(self) -> float:
-        """Total weight m g of the robot, N (scale of contact forces)."""
-        return float(np.sum(self.mj.body_mass) * np.linalg.norm(self.mj.opt.gravity))
+        """Total weight m g of the robot, N: the scale of contact forces and of the dynamics
+        residual in the NLP (standard gravity 9.81 m/s² where the model has none)."""
+        g = float(np.linalg.norm(self.mj.opt.gravity)) or 9.81
+        return float(np.sum(self.mj.body_mass) * g)
 
     # ------------------------------------------------------------------ model reading
     def _check_actuators(self) -> None:

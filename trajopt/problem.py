@@ -93,12 +93,48 @@ class Problem:
     def h_nominal(self) -> float:
         return self.duration / (self.nodes - 1)
 
+    def guess_state(self, t: float) -> np.ndarray:
+        """(nx,) initial-guess state at time t (s).
+
+        Without a task: linear from x0 to x_goal. For a task that starts in the air
+        (``meta['height_dof']``), a physically shaped guess: the base falls ballistically
+        until the feet reach the ground, stays put horizontally in the air (no horizontal
+        force in flight), then moves to the goal along a smoothstep over the first 60 % of
+        the remaining time, at standing height. Measured on the planar hop: fewer
+        iterations than the linear guess, which asks for horizontal motion in flight.
+        """
+        nv = self.robot.nv
+        s = t / self.duration
+        x = (1 - s) * self.x0 + s * self.x_goal
+        x[nv:] = (self.x_goal[:nv] - self.x0[:nv]) / self.duration
+        hdof, gdofs = self.meta.get("height_dof"), self.meta.get("goal_dofs")
+        if hdof is None or not gdofs:
+            return x
+        g = float(np.linalg.norm(self.robot.mj.opt.gravity)) or 9.81
+        drop = max(self.x0[hdof] - self.x_goal[hdof], 0.0)
+        t_land = min(np.sqrt(2 * drop / g), 0.5 * self.duration)
+        if t <= t_land:
+            x[: nv] = self.x0[: nv]
+            x[hdof] = self.x0[hdof] - 0.5 * g * t**2
+            x[nv:] = 0.0
+            x[nv + hdof] = -g * t
+            return x
+        span = 0.6 * (self.duration - t_land)
+        sig = min((t - t_land) / span, 1.0)
+        smooth, dsmooth = 3 * sig**2 - 2 * sig**3, (6 * sig - 6 * sig**2) / span
+        x[: nv] = self.x_goal[: nv]
+        x[nv:] = 0.0
+        for d in gdofs:
+            x[d] = self.x0[d] + smooth * (self.x_goal[d] - self.x0[d])
+            x[nv + d] = dsmooth * (self.x_goal[d] - self.x0[d])
+        return x
+
     # ------------------------------------------------------------------ factory
     @classmethod
     def for_task(cls, robot: str | RobotModel, task: str | None = None, contact: str = "soft",
                  goal=None, duration: float | None = None, nodes: int | None = None,
                  initial_height: float | None = None, variable_dt: bool = False,
-                 r_rate: float = 0.0) -> "Problem":
+                 r_rate: float | None = None) -> "Problem":
         """The report's task for ``robot`` (DESIGN.md names), weights from ``assets.tasks``."""
         model = robot if isinstance(robot, RobotModel) else RobotModel(robot)
         spec: Task = get_task(model.robot, task)
@@ -117,11 +153,11 @@ class Problem:
             nodes=spec.nodes if nodes is None else nodes,
             Q=spec.Q(), H=spec.H(),
             R=spec.r_effort / scale**2,
-            R_rate=r_rate / scale**2,
+            R_rate=(spec.r_rate if r_rate is None else r_rate) / scale**2,
             variable_dt=variable_dt,
             x_lower=x_lo, x_upper=x_hi,
             meta={"robot": model.robot, "task": spec.name, "goal": goal_arr.tolist(),
-                  "goal_dofs": list(spec.goal_dofs), "initial_height": spec.default_height
+                  "goal_dofs": list(spec.goal_dofs), "height_dof": spec.height_dof, "initial_height": spec.default_height
                   if initial_height is None else float(initial_height)},
         )
 

@@ -219,9 +219,7 @@ class Transcription:
                 a = _interp_rows(warm.t, warm.a, t)
                 z = self._contact_guess_from(warm, t, q)
             else:
-                s = t / p.duration
-                x = (1 - s) * p.x0 + s * p.x_goal
-                x[r.nv:] = (p.x_goal[: r.nv] - p.x0[: r.nv]) / p.duration
+                x = p.guess_state(t)
                 u = _neutral_controls(r, x[: r.nv])
                 z = p.contact.guess(x[: r.nv])
                 x = np.clip(x, p.x_lower, p.x_upper)
