@@ -123,6 +123,7 @@ class ThroughContactEnv(MujocoEnv, utils.EzPickle):
         # goal state and sqrt(Q) padded with zeros over the goal-offset entries of the obs
         self._x_goal_obs = np.concatenate((self._x_goal, np.zeros(ng)))
         self._sqrt_Q_obs = np.concatenate((self._sqrt_Q, np.zeros(ng)))
+        self._obs_parts = (self._qpos, self._qvel, self.goal)
         self._plain_mujoco = not self.contact.external
         self._nphys = self.frame_skip * self.substeps
 
@@ -225,7 +226,7 @@ class ThroughContactEnv(MujocoEnv, utils.EzPickle):
         else:
             self.do_simulation(u, self.frame_skip)
         qpos = self._qpos
-        obs = np.concatenate((qpos, self._qvel, self.goal))
+        obs = np.concatenate(self._obs_parts)
         for j, dof in self._goal_obs:
             obs[j] -= qpos[dof]
         e = obs - self._x_goal_obs
@@ -267,6 +268,7 @@ class ThroughContactEnv(MujocoEnv, utils.EzPickle):
             self.goal = self.task.check_goal(options["goal"])
             self._x_goal = self.task.goal_state(self.goal)
             self._x_goal_obs[:self._nstate] = self._x_goal
+            self._obs_parts = (self._qpos, self._qvel, self.goal)
         return super().reset(seed=seed, options=options)
 
     def _get_reset_info(self):
