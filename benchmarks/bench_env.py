@@ -11,7 +11,8 @@ hoppers have fallen). The raw loop plays the same actions from the same states o
 ``MjModel`` object with ``data.ctrl[:] = a; mj_step(m, d, frame_skip)``: both integrate the
 identical trajectories (same contacts). Only the steps are timed (not the state copies).
 Each measurement is repeated ``--repeats`` times, env and raw interleaved episode by episode; the median time per
-step is reported and ``ratio`` = median over the repeats of env / raw (goal ≤ 1.25). The env returned by
+step is reported and ``ratio`` = median over the repeats of env / raw (goal ≤ 1.25), and
+``ratio_min`` = fastest env repeat / fastest raw repeat (robust to other load). The env returned by
 ``gymnasium.make`` (TimeLimit + OrderEnforcing wrappers, passive checker off) is timed too.
 
 The last stdout line with ``--json`` is one JSON object ``{"robots": {robot: {...}}}``.
@@ -91,6 +92,8 @@ def bench_robot(robot: str, steps: int, repeats: int, sim_contact: str = "mujoco
         "wrapped_env_us_per_step": wr_s * 1e6,
         "ratio": statistics.median(e / r for e, r in zip(t_env, t_raw)),
         "ratio_wrapped": statistics.median(w / r for w, r in zip(t_wrapped, t_raw)),
+        # best-of-repeats ratio: the least disturbed by other load on the machine
+        "ratio_min": min(t_env) / min(t_raw),
         "env_steps_per_s": 1.0 / env_s,
         "episode_steps": episode,
         "same_final_state": same,
@@ -120,7 +123,8 @@ def main(argv=None) -> int:
         out[r] = res
         print(f"{r:14s} {args.sim_contact}: env {res['env_us_per_step']:7.1f} us/step, raw mj_step x "
               f"{res['physics_steps_per_env_step']} {res['raw_us_per_step']:7.1f} us, ratio "
-              f"{res['ratio']:.3f} (gym.make-wrapped {res['ratio_wrapped']:.3f})")
+              f"{res['ratio']:.3f} (best-of-{args.repeats} {res['ratio_min']:.3f}; gym.make-wrapped "
+              f"{res['ratio_wrapped']:.3f})")
     if args.json:
         print(json.dumps({"robots": out, "goal_ratio": 1.25}))
     return 0

@@ -124,6 +124,7 @@ class ThroughContactEnv(MujocoEnv, utils.EzPickle):
         self._x_goal_obs = np.concatenate((self._x_goal, np.zeros(ng)))
         self._sqrt_Q_obs = np.concatenate((self._sqrt_Q, np.zeros(ng)))
         self._obs_parts = (self._qpos, self._qvel, self.goal)
+        self._err = np.zeros(nq + nv + ng)  # scratch for the goal cost
         self._plain_mujoco = not self.contact.external
         self._nphys = self.frame_skip * self.substeps
 
@@ -229,8 +230,9 @@ class ThroughContactEnv(MujocoEnv, utils.EzPickle):
         obs = np.concatenate(self._obs_parts)
         for j, dof in self._goal_obs:
             obs[j] -= qpos[dof]
-        e = obs - self._x_goal_obs
-        e *= self._sqrt_Q_obs
+        e = self._err
+        np.subtract(obs, self._x_goal_obs, out=e)
+        np.multiply(e, self._sqrt_Q_obs, out=e)
         goal_cost = float(e.dot(e))
         reward_goal = -goal_cost * self._dt
         reward_ctrl = -self._r_effort_dt * effort
