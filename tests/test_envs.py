@@ -32,9 +32,15 @@ def test_registered_on_import_and_by_module_prefix():
     for env_id in IDS:
         assert env_id in gym.registry
         assert gym.registry[env_id].max_episode_steps == envs.MAX_EPISODE_STEPS
-    env = gym.make("envs:PlanarHopper-v0")
-    assert type(env.unwrapped).__name__ == "PlanarHopperEnv"
-    env.close()
+    # a fresh interpreter that never imported envs: the "module:" prefix imports it
+    import subprocess
+    import sys
+
+    code = ("import sys, gymnasium as gym; assert 'envs' not in sys.modules; "
+            "e = gym.make('envs:PlanarHopper-v0'); e.reset(seed=0); print(type(e.unwrapped).__name__)")
+    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert run.returncode == 0, run.stderr
+    assert run.stdout.strip() == "PlanarHopperEnv"
 
 
 @pytest.mark.parametrize("robot", ROBOTS)
