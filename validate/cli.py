@@ -1,0 +1,205 @@
+"""Command line of the validation part (DESIGN.md, "Command line").
+
+    python -m validate replay PLAN.npz [--controller tvlqr] [--sim-contact mujoco]
+                                       [--plot F.png] [--video F.mp4] [--save-sim F.npz] [--json]
+    python -m validate study --robot R [--out results/] [--all] [--quick]
+    python -m validate demo [--out results/] [--json]
+    python -m validate rl train|eval|compare ...          (validate.rl.cli)
+
+Exit codes: 0 done, 1 the run failed (e.g. a solve in ``demo``), 2 bad input (unknown name,
+missing/corrupt plan, a plan for another robot, unwritable output): one line on stderr, no
+traceback, nothing written. ``--json``: one JSON object on the last line of stdout.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from pathlib import Path
+
+EXIT_OK, EXIT_FAILED, EXIT_USAGE = 0, 1, 2
+
+
+class UsageError(ValueError):
+    """Bad input: one line on stderr, exit code 2."""
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):
+        raise UsageError(message)
+
+
+def _positive(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not (math.isfinite(v) and v > 0):
+        raise argparse.ArgumentTypeError(f"must be a positive number, got {text}")
+    return v
+
+
+def build_parser() -> argparse.ArgumentParser:
+    import envs
+    from validate.controllers import CONTROLLERS
+
+    p = _Parser(prog="python -m validate", description="Replay plans in MuJoCo and measure the mismatch.")
+    sub = p.add_subparsers(dest="command", parser_class=_Parser)
+    r = sub.add_parser("replay", help="replay one plan under one controller and simulator variant")
+    r.add_argument("plan", help="plan file (.npz) written by python -m trajopt solve")
+    r.add_argument("--controller", default="open_loop", choices=list(CONTROLLERS))
+    r.add_argument("--sim-contact", default="mujoco", choices=list(envs.SIM_CONTACTS))
+    r.add_argument("--robot", default=None, choices=list(envs.ENV_IDS), help="fail unless the plan is for this robot")
+    r.add_argument("--divergence-threshold", type=_positive, default=None, help="base error that counts as divergence, m (0.25)")
+    r.add_argument("--plot", default=None, help="write planned vs simulated base path and contact forces (PNG)")
+    r.add_argument("--video", default=None, help="write an mp4 of the replay (MUJOCO_GL=egl)")
+    r.add_argument("--save-sim", default=None, help="write the simulated trajectory (.npz)")
+    r.add_argument("--json", action="store_true", help="one JSON object on the last line of stdout")
+
+    s = sub.add_parser("study", help="every plan model × scheme under every variant × controller")
+    g = s.add_mutually_exclusive_group(required=True)
+    g.add_argument("--robot", choices=list(envs.ENV_IDS))
+    g.add_argument("--all", action="store_true", help="all three robots")
+    s.add_argument("--out", default="results", help="output folder (default results/)")
+    s.add_argument("--quick", action="store_true", help="only the soft Hermite-Simpson plan")
+    s.add_argument("--no-plots", action="store_true")
+    s.add_argument("--solve-timeout", type=_positive, default=None, help="seconds per solve (900)")
+    s.add_argument("--json", action="store_true")
+
+    d = sub.add_parser("demo", help="solve the planar hopper, replay open loop and with TVLQR, plots + video")
+    d.add_argument("--out", default="results", help="output folder (default results/)")
+    d.add_argument("--no-video", action="store_true")
+    d.add_argument("--json", action="store_true")
+    return p
+
+
+# --------------------------------------------------------------------------- replay
+def _check_out(path: str | None, suffix: str, flag: str) -> Path | None:
+    from validate.io import OutputError, check_writable
+
+    if path is None:
+        return None
+    p = Path(path)
+    if p.suffix.lower() != suffix:
+        raise UsageError(f"{flag} {path!r} must end in {suffix}")
+    try:
+        return check_writable(p)
+    except OutputError as exc:
+        raise UsageError(f"{flag}: {exc}") from None
+
+
+def cmd_replay(args) -> int:
+    from validate import metrics as M
+    from validate.replay import load_plan, replay
+
+    plot = _check_out(args.plot, ".png", "--plot")
+    video = _check_out(args.video, ".mp4", "--video")
+    save = _check_out(args.save_sim, ".npz", "--save-sim")
+    plan = load_plan(args.plan, robot=args.robot)
+    res = replay(plan, args.controller, args.sim_contact, plan_name=str(args.plan),
+                 divergence_threshold_m=args.divergence_threshold or M.DIVERGENCE_THRESHOLD_M)
+    m = res.metrics
+    written = {}
+    if plot is not None:
+        from validate.plots import plot_cell
+
+        plot_cell(plan, {args.controller: res.sim_trajectory}, plot,
+                  title=f"{plan.meta['robot']}: {Path(args.plan).name} ({args.controller}, {args.sim_contact})")
+        written["plot"] = str(plot)
+    if video is not None:
+        from validate.video import VideoError, write_video
+
+        try:
+            write_video(res.sim_trajectory, video)
+        except VideoError as exc:
+            print(f"error: {exc}", file=sys.stderr)
+            return EXIT_FAILED
+        written["video"] = str(video)
+    if save is not None:
+        res.sim_trajectory.save(save)
+        written["sim"] = str(save)
+    out = {k: m[k] for k in M.JSON_KEYS}
+    if args.json:
+        extra = {k: m[k] for k in ("stop_reason", "t_end_s", "touchdowns_sim_s", "touchdowns_plan_s",
+                                   "touchdown_error_s", "flight_com_drift_m", "plan_flight_com_drift_m",
+                                   "prepare_time_s", "real_time_factor")}
+        print(json.dumps({**out, **extra, **written}))
+    else:
+        for k, v in out.items():
+            print(f"{k:22s} {v}")
+        print(f"{'stop_reason':22s} {m['stop_reason']}  (t_end {m['t_end_s']:.3f} s)")
+        for k, v in written.items():
+            print(f"{k:22s} {v}")
+    return EXIT_OK
+
+
+# --------------------------------------------------------------------------- study
+def cmd_study(args) -> int:
+    import envs
+    from validate.io import OutputError, check_writable
+    from validate.study import SOLVE_TIMEOUT_S, run_robot
+
+    out = Path(args.out)
+    try:
+        check_writable(out / "x", create_parent=True)
+    except OutputError as exc:
+        raise UsageError(f"--out: {exc}") from None
+    robots = list(envs.ENV_IDS) if args.all else [args.robot]
+    log = (lambda *a, **k: print(*a, file=sys.stderr, **k)) if args.json else print
+    summary = {}
+    for robot in robots:
+        kw = {"contacts": ["soft"], "schemes": ["hermite_simpson"]} if args.quick else {}
+        rows = run_robot(robot, out, plots=not args.no_plots, timeout=args.solve_timeout or SOLVE_TIMEOUT_S,
+                         log=log, **kw)
+        ok = [r for r in rows if r.get("status") == "ok"]
+        summary[robot] = {"rows": len(rows), "replays": len(ok),
+                          "failed_solves": sorted({r["plan_id"] for r in rows if r.get("status") == "solve_failed"}),
+                          "successes": sum(1 for r in ok if r.get("success")),
+                          "csv": str(out / robot / "study.csv"), "markdown": str(out / robot / "study.md")}
+        if not args.json:
+            print((out / robot / "study.md").read_text().split("## all replays")[0])
+    if args.json:
+        print(json.dumps(summary))
+    return EXIT_OK
+
+
+# --------------------------------------------------------------------------- demo
+def cmd_demo(args) -> int:
+    from validate.demo import run_demo
+    from validate.io import OutputError, check_writable
+
+    try:
+        check_writable(Path(args.out) / "demo" / "x", create_parent=True)
+    except OutputError as exc:
+        raise UsageError(f"--out: {exc}") from None
+    return run_demo(Path(args.out), video=not args.no_video, as_json=args.json)
+
+
+def _rl(argv: list[str]) -> int:
+    try:
+        from validate.rl.cli import main as rl_main
+    except ImportError as exc:
+        print(f"error: the RL part is not available ({exc})", file=sys.stderr)
+        return EXIT_USAGE
+    return rl_main(argv)
+
+
+def main(argv: list[str] | None = None) -> int:
+    from trajopt.trajectory import TrajectoryError
+    from validate.io import OutputError
+
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if argv[:1] == ["rl"]:
+        return _rl(argv[1:])
+    try:
+        args = build_parser().parse_args(argv)
+        if args.command is None:
+            raise UsageError("a command is required: replay, study, demo or rl")
+        return {"replay": cmd_replay, "study": cmd_study, "demo": cmd_demo}[args.command](args)
+    except (UsageError, TrajectoryError, OutputError, ValueError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        return 130

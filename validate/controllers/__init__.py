@@ -1,0 +1,32 @@
+"""Feedback controllers for replaying a plan, one per file, chosen by name (DESIGN.md names).
+
+=============  =====================================================================
+name           control applied at simulation step k (time t_k, state x_k)
+=============  =====================================================================
+``open_loop``  u_k = u_plan(t_k)
+``pd``         u_plan(t_k) + joint PD on the actuated joints (see :mod:`.pd`)
+``tvlqr``      u_plan(t_k) − K_k (x_k − x_plan(t_k)), K_k from a discrete Riccati
+               recursion on MuJoCo's own linearisation (see :mod:`.tvlqr`)
+=============  =====================================================================
+
+Every controller's output is clipped to the actuators' ``ctrlrange`` by the replay.
+"""
+from __future__ import annotations
+
+from validate.controllers.base import Controller
+from validate.controllers.open_loop import OpenLoop
+from validate.controllers.pd import JointPD
+from validate.controllers.tvlqr import TVLQR
+
+#: Registry: controller name → class.
+CONTROLLERS: dict[str, type[Controller]] = {cls.name: cls for cls in (OpenLoop, JointPD, TVLQR)}
+
+
+def get_controller(name: str, **options) -> Controller:
+    """A fresh controller ``name`` (ValueError naming the allowed ones otherwise)."""
+    if name not in CONTROLLERS:
+        raise ValueError(f"unknown controller {name!r}; allowed: {', '.join(CONTROLLERS)}")
+    return CONTROLLERS[name](**options)
+
+
+__all__ = ["CONTROLLERS", "Controller", "get_controller"]

@@ -1,0 +1,229 @@
+"""Mismatch metrics of a simulated run against its plan and its task goal.
+
+:func:`rollout_metrics` works on any simulated :class:`Trajectory` (a replay, or a policy
+rollout recorded with :class:`validate.sim.Recorder`); with ``plan=None`` the plan-relative
+entries are ``None``. Definitions (SI units; "base position" = the root body's slide dofs:
+x, z for the planar robots, x, y, z for hopper3d):
+
+======================  ===============================================================
+key                     definition
+======================  ===============================================================
+final_goal_error_m      ‖q_goal_dofs(t_end) − goal‖ at the last simulated sample
+base_rmse_m             √ mean_k ‖p_base,sim(t_k) − p_base,plan(t_k)‖²
+state_rmse              √ mean_k ‖x_sim(t_k) − x_plan(t_k)‖², x = (qpos, qvel) unweighted (mixed
+                        units m, rad, m/s, rad/s)
+time_to_divergence_s    first t_k with ‖p_base,sim − p_base,plan‖ > ``DIVERGENCE_THRESHOLD_M``
+                        (0.25 m), or the time the simulation had to stop (NaN, MuJoCo warning,
+                        fall), whichever is first; ``None`` if neither happens
+max_penetration_m       max over samples and feet of max(0, −Φ), Φ = foot-sphere bottom height
+foot_slip_m             Σ over steps with the foot in contact at both ends of the horizontal
+                        displacement of the foot site, summed over feet
+mujoco_warnings         MuJoCo warnings raised during the run (from the trajectory's meta)
+success                 final_goal_error_m ≤ ``SUCCESS_RADIUS_M`` (0.05 m) **and standing** at the
+                        end: the run reached the end of its horizon without stopping, the last
+                        state is not fallen by the environment's rule (torso height, tilt), at
+                        least one foot in contact, base speed ≤ ``STANDING_SPEED`` (0.25 m/s)
+touchdowns_sim_s        times where a foot goes from flight to contact (any foot)
+touchdowns_plan_s       the same on the plan, sampled at the simulation's step
+touchdown_error_s       mean |t_sim,i − t_plan,i| over the first min(n_sim, n_plan) touch-downs
+flight_com_drift_m      the report's physical-consistency check: in every flight phase (no foot
+                        in contact, ≥ ``MIN_FLIGHT_S``) the horizontal CoM must move on a
+                        straight line, x_c(t) = x_c(t₀) + ẋ_c(t₀)(t − t₀); the max deviation, m
+plan_flight_com_drift_m the same on the plan
+======================  ===============================================================
+
+Contact ⇔ Φ ≤ ``CONTACT_GAP_M`` (1 mm) — the same geometric test for plan and simulation, so
+a soft plan that pushes on its foot from above the ground (the softplus acts at a distance)
+shows up as flight-phase drift, as in the report.
+"""
+from __future__ import annotations
+
+import math
+from functools import lru_cache
+
+import mujoco
+import numpy as np
+
+import assets
+from assets.tasks import get_task
+
+DIVERGENCE_THRESHOLD_M = 0.25
+SUCCESS_RADIUS_M = 0.05
+STANDING_SPEED = 0.25
+CONTACT_GAP_M = 1e-3
+MIN_FLIGHT_S = 0.02
+
+#: keys of ``replay --json`` (DESIGN.md), in order
+JSON_KEYS = ("plan", "controller", "sim_contact", "success", "final_goal_error_m", "base_rmse_m",
+             "state_rmse", "time_to_divergence_s", "max_penetration_m", "foot_slip_m", "mujoco_warnings")
+
+
+class Kinematics:
+    """Foot gaps, foot positions and CoM of a robot from ``qpos``/``qvel`` samples (the MJCF's
+    plain model; MuJoCo's forward kinematics)."""
+
+    def __init__(self, robot: str):
+        from envs.contact_variants import foot_geom_ids, foot_site_ids
+
+        self.robot = robot
+        self.model = mujoco.MjModel.from_xml_path(str(assets.mjcf_path(robot)))
+        self.data = mujoco.MjData(self.model)
+        self.sites = foot_site_ids(self.model)
+        self.radius = self.model.geom_size[foot_geom_ids(self.model), 0].copy()
+        self.base_dofs = [int(self.model.jnt_dofadr[j]) for j in range(self.model.njnt)
+                          if int(self.model.jnt_bodyid[j]) == 1
+                          and int(self.model.jnt_type[j]) == int(mujoco.mjtJoint.mjJNT_SLIDE)]
+        self.mass = float(self.model.body_subtreemass[0])
+
+    def evaluate(self, q: np.ndarray, v: np.ndarray | None = None):
+        """(feet (T, nf, 3) site positions, gaps (T, nf), com (T, 3), com_vel (T, 3) or None)."""
+        m, d = self.model, self.data
+        T = q.shape[0]
+        feet = np.zeros((T, len(self.sites), 3))
+        com = np.zeros((T, 3))
+        comv = np.zeros((T, 3)) if v is not None else None
+        for k in range(T):
+            d.qpos[:] = q[k]
+            if v is not None:
+                d.qvel[:] = v[k]
+            mujoco.mj_kinematics(m, d)
+            mujoco.mj_comPos(m, d)
+            feet[k] = d.site_xpos[self.sites]
+            com[k] = d.subtree_com[0]
+            if v is not None:
+                mujoco.mj_comVel(m, d)
+                mujoco.mj_subtreeVel(m, d)
+                comv[k] = d.subtree_linvel[0]
+        return feet, feet[:, :, 2] - self.radius, com, comv
+
+
+@lru_cache(maxsize=None)
+def kinematics(robot: str) -> Kinematics:
+    return Kinematics(robot)
+
+
+# --------------------------------------------------------------------------- pieces
+def fallen(robot: str, qpos: np.ndarray) -> bool:
+    """The environment's own fall rule (``envs.base.ThroughContactEnv.fallen``) on one qpos."""
+    import importlib
+
+    import gymnasium as gym
+
+    import envs
+
+    module, cls = gym.spec(envs.ENV_IDS[robot]).entry_point.split(":")
+    env_cls = getattr(importlib.import_module(module), cls)
+    task = get_task(robot)
+    tilt = [3, 4] if robot == "hopper3d" else [2]
+    c = float(np.prod(np.cos(qpos[tilt])))
+    return bool(qpos[task.height_dof] < env_cls.min_torso_height or c < math.cos(env_cls.max_tilt))
+
+
+def touchdowns(t: np.ndarray, contact: np.ndarray) -> list[float]:
+    """Times where any foot goes from flight (False) to contact (True); contact (T, nf)."""
+    out = []
+    for f in range(contact.shape[1]):
+        c = contact[:, f]
+        out += [float(t[k]) for k in range(1, len(c)) if c[k] and not c[k - 1]]
+    return sorted(out)
+
+
+def foot_slip(feet: np.ndarray, contact: np.ndarray) -> float:
+    """Σ horizontal foot displacement over steps in contact at both ends, m."""
+    both = contact[1:] & contact[:-1]  # (T-1, nf)
+    step = np.linalg.norm(np.diff(feet[:, :, :2], axis=0), axis=2)
+    return float(np.sum(step[both]))
+
+
+def flight_com_drift(t: np.ndarray, com: np.ndarray, comv: np.ndarray, contact: np.ndarray,
+                     horizontal: tuple[int, ...]) -> float | None:
+    """Max deviation of the horizontal CoM from the ballistic straight line in flight, m
+    (None when the run has no flight phase of at least MIN_FLIGHT_S)."""
+    flight = ~np.any(contact, axis=1)
+    worst, k, T = None, 0, len(t)
+    while k < T:
+        if not flight[k]:
+            k += 1
+            continue
+        j = k
+        while j + 1 < T and flight[j + 1]:
+            j += 1
+        if t[j] - t[k] >= MIN_FLIGHT_S:
+            idx = list(horizontal)
+            line = com[k, idx] + comv[k, idx] * (t[k:j + 1, None] - t[k])
+            dev = float(np.max(np.linalg.norm(com[k:j + 1, idx] - line, axis=1)))
+            worst = dev if worst is None else max(worst, dev)
+        k = j + 1
+    return worst
+
+
+def _finite_or_none(x):
+    return None if x is None or not math.isfinite(x) else float(x)
+
+
+# --------------------------------------------------------------------------- main entry
+def rollout_metrics(sim_traj, robot: str, goal=None, plan=None,
+                    divergence_threshold_m: float = DIVERGENCE_THRESHOLD_M) -> dict:
+    """All metrics of the module table for a simulated trajectory.
+
+    Args:
+        sim_traj: the simulated :class:`Trajectory` (samples at the simulation's steps). Its
+            ``meta`` may carry ``mujoco_warnings`` (int), ``stopped`` (bool) and
+            ``stop_time_s`` / ``stop_reason`` (set by :func:`validate.replay.replay`).
+        robot: robot name; goal: the task goal (None: the task's default, or the plan's).
+        plan: the planned :class:`Trajectory`, or None for a policy rollout.
+    """
+    task = get_task(robot)
+    if goal is None and plan is not None:
+        goal = plan.meta.get("goal")
+    goal = task.check_goal(goal)
+    kin = kinematics(robot)
+    t, q, v = sim_traj.t, sim_traj.q, sim_traj.v
+    feet, gaps, com, comv = kin.evaluate(q, v)
+    contact = gaps <= CONTACT_GAP_M
+    horizontal = tuple(i for i in range(3) if i != 2)[: 2 if robot == "hopper3d" else 1]
+    meta = sim_traj.meta or {}
+    stopped = bool(meta.get("stopped", False))
+    out: dict = {}
+    out["final_goal_error_m"] = float(np.linalg.norm(q[-1, list(task.goal_dofs)] - goal))
+    base_speed = float(np.linalg.norm(v[-1, kin.base_dofs]))
+    standing = (not stopped) and not fallen(robot, q[-1]) and bool(np.any(contact[-1])) \
+        and base_speed <= STANDING_SPEED
+    out["success"] = bool(out["final_goal_error_m"] <= SUCCESS_RADIUS_M and standing)
+    out["standing"] = standing
+    out["max_penetration_m"] = float(max(0.0, -float(np.min(gaps))))
+    out["foot_slip_m"] = foot_slip(feet, contact)
+    out["mujoco_warnings"] = int(meta.get("mujoco_warnings", 0))
+    out["touchdowns_sim_s"] = touchdowns(t, contact)
+    out["flight_com_drift_m"] = flight_com_drift(t, com, comv, contact, horizontal)
+    stop_t = meta.get("stop_time_s") if stopped else None
+    out["t_end_s"] = float(t[-1])
+    out["stopped"] = stopped
+    out["stop_reason"] = meta.get("stop_reason")
+    if plan is None:
+        out.update(base_rmse_m=None, state_rmse=None, touchdowns_plan_s=None, touchdown_error_s=None,
+                   plan_flight_com_drift_m=None, time_to_divergence_s=_finite_or_none(stop_t))
+        return out
+    qp, vp, _ = plan.sample(t)
+    eb = np.linalg.norm(q[:, kin.base_dofs] - qp[:, kin.base_dofs], axis=1)
+    ex = np.linalg.norm(np.concatenate((q - qp, v - vp), axis=1), axis=1)
+    out["base_rmse_m"] = float(np.sqrt(np.mean(eb**2)))
+    out["state_rmse"] = float(np.sqrt(np.mean(ex**2)))
+    above = np.flatnonzero(eb > divergence_threshold_m)
+    cand = [float(t[above[0]])] if above.size else []
+    if stop_t is not None:
+        cand.append(float(stop_t))
+    out["time_to_divergence_s"] = min(cand) if cand else None
+    # the plan over its whole horizon at the simulation's step, for its own contact events
+    dt = float(np.median(np.diff(t))) if len(t) > 1 else plan.duration
+    tp = plan.t[0] + np.arange(int(math.floor(plan.duration / dt + 1e-9)) + 1) * dt
+    qpp, vpp, _ = plan.sample(tp)
+    pfeet, pgaps, pcom, pcomv = kin.evaluate(qpp, vpp)
+    pcontact = pgaps <= CONTACT_GAP_M
+    out["touchdowns_plan_s"] = touchdowns(tp, pcontact)
+    n = min(len(out["touchdowns_plan_s"]), len(out["touchdowns_sim_s"]))
+    out["touchdown_error_s"] = (float(np.mean(np.abs(np.array(out["touchdowns_sim_s"][:n])
+                                                     - np.array(out["touchdowns_plan_s"][:n]))))
+                                if n else None)
+    out["plan_flight_com_drift_m"] = flight_com_drift(tp, pcom, pcomv, pcontact, horizontal)
+    return out

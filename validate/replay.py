@@ -1,0 +1,164 @@
+"""Replay a plan in its robot's Gymnasium environment and measure the mismatch.
+
+    result = replay(plan, controller="tvlqr", sim_contact="mujoco")
+    result.sim_trajectory   # Trajectory, samples every simulation step (2 ms)
+    result.metrics          # dict, see validate.metrics (plus the replay's own keys)
+
+Procedure: the environment of ``plan.meta["robot"]`` with ``frame_skip = 1`` (one step = one
+MJCF timestep, 2 ms) and the chosen simulator contact variant starts from the plan's first
+state (``env.set_state``). At step k, t_k = t_0 + k·dt, the reference ``(x_plan(t_k), u_plan(t_k))``
+comes from ``plan.sample`` (the plan scheme's own interpolant), the controller's output is
+clipped to ``ctrlrange`` and held for the step (zero-order hold). The horizon is the plan's
+(``floor(duration / dt)`` steps).
+
+Divergence stops the run and is reported with its time, never raised:
+
+* ``nan``: a non-finite state;
+* ``mujoco_warning``: MuJoCo raised a warning during the step (it resets the state on a bad
+  acceleration; that sample is dropped);
+* ``fallen``: ``env.fallen()`` (torso too low or tilted, the environment's own test);
+* ``base_error``: the base position is more than ``divergence_threshold_m`` (0.25 m) from the
+  plan's (``stop_on_divergence=True``, the default).
+
+The simulated trajectory ends at the last valid sample.
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+import envs
+from trajopt.trajectory import Trajectory, TrajectoryError
+from validate import metrics as M
+from validate.controllers import CONTROLLERS, get_controller
+from validate.sim import Recorder, make_env
+
+
+class ReplayError(ValueError):
+    """Bad input to a replay (unknown name, wrong plan); the message says what is allowed."""
+
+
+@dataclass
+class ReplayResult:
+    sim_trajectory: Trajectory
+    metrics: dict
+    info: dict = field(default_factory=dict)
+
+
+def check_plan(plan: Trajectory, robot: str | None = None) -> str:
+    """The plan's robot, after checking that the plan fits that robot's model (ReplayError)."""
+    if not isinstance(plan, Trajectory):
+        raise ReplayError(f"plan must be a Trajectory, got {type(plan).__name__}")
+    prob = plan.meta.get("robot")
+    if prob not in envs.ENV_IDS:
+        raise ReplayError(f"plan meta names robot {prob!r}; allowed: {', '.join(envs.ENV_IDS)}")
+    if robot is not None and robot != prob:
+        raise ReplayError(f"plan is for robot {prob!r}, not {robot!r}")
+    kin = M.kinematics(prob)
+    m = kin.model
+    if plan.q.shape[1] != m.nq or plan.u.shape[1] != m.nu or plan.contact_force.shape[1] != len(kin.sites):
+        raise ReplayError(f"plan shapes (nq={plan.q.shape[1]}, nu={plan.u.shape[1]}, "
+                          f"nc={plan.contact_force.shape[1]}) do not match robot {prob!r} "
+                          f"(nq={m.nq}, nu={m.nu}, nc={len(kin.sites)})")
+    return prob
+
+
+def load_plan(path: str | Path, robot: str | None = None) -> Trajectory:
+    """``Trajectory.load`` + :func:`check_plan`; every problem is a ReplayError."""
+    try:
+        plan = Trajectory.load(path)
+    except TrajectoryError as exc:
+        raise ReplayError(str(exc)) from None
+    check_plan(plan, robot)
+    return plan
+
+
+def replay(plan: Trajectory, controller: str = "open_loop", sim_contact: str = "mujoco",
+           controller_options: dict | None = None, divergence_threshold_m: float = M.DIVERGENCE_THRESHOLD_M,
+           stop_on_divergence: bool = True, env=None, plan_name: str | None = None) -> ReplayResult:
+    """Run ``plan`` under ``controller`` in simulator variant ``sim_contact``.
+
+    Args:
+        plan: the planned Trajectory (its meta names the robot and goal).
+        controller: a name of :data:`validate.controllers.CONTROLLERS`.
+        sim_contact: a name of :data:`envs.SIM_CONTACTS`.
+        controller_options: keyword arguments of the controller (gains, weights).
+        divergence_threshold_m: base-position error that counts as divergence, m.
+        stop_on_divergence: stop the run at that divergence (NaN, warnings, falls always stop).
+        env: an environment from :func:`validate.sim.make_env` to reuse (same robot, variant).
+        plan_name: what the metrics' ``plan`` entry says (default: the plan's file, if known).
+    """
+    robot = check_plan(plan)
+    if controller not in CONTROLLERS:
+        raise ReplayError(f"unknown controller {controller!r}; allowed: {', '.join(CONTROLLERS)}")
+    if sim_contact not in envs.SIM_CONTACTS:
+        raise ReplayError(f"unknown sim contact {sim_contact!r}; allowed: {', '.join(envs.SIM_CONTACTS)}")
+    if not (math.isfinite(divergence_threshold_m) and divergence_threshold_m > 0):
+        raise ReplayError(f"divergence threshold must be a positive number of metres, got {divergence_threshold_m!r}")
+    try:
+        ctrl = get_controller(controller, **(controller_options or {}))
+    except (TypeError, ValueError) as exc:
+        raise ReplayError(str(exc)) from None
+    goal = plan.meta.get("goal")
+    if env is None:
+        env = make_env(robot, sim_contact, goal=goal)
+    elif env.robot != robot or env.sim_contact != sim_contact:
+        raise ReplayError(f"env is {env.robot}/{env.sim_contact}, the replay needs {robot}/{sim_contact}")
+
+    dt = env.dt
+    n = int(math.floor(plan.duration / dt + 1e-9))
+    t = plan.t[0] + np.arange(n + 1) * dt
+    qr, vr, ur = plan.sample(t)
+    X_ref = np.concatenate((qr, vr), axis=1)
+    lo, hi = env.model.actuator_ctrlrange.T.copy()
+    t_prep = time.perf_counter()
+    ctrl.prepare(plan, env, t[:n], X_ref[:n], ur[:n])
+    prepare_s = time.perf_counter() - t_prep
+
+    env.reset(seed=0)
+    env.set_state(plan.q[0], plan.v[0])
+    rec = Recorder(env)
+    rec.start(float(t[0]))
+    base = M.kinematics(robot).base_dofs
+    stop_reason, stop_k = None, None
+    t_sim = time.perf_counter()
+    warnings0 = env.mujoco_warnings()
+    for k in range(n):
+        x = np.concatenate((env.data.qpos, env.data.qvel))
+        u = np.clip(ctrl.control(k, x), lo, hi)
+        if not np.all(np.isfinite(u)):
+            stop_reason, stop_k = "nan", k
+            break
+        env.step(u)
+        if env.mujoco_warnings() > warnings0:
+            stop_reason, stop_k = "mujoco_warning", k + 1
+            break
+        if not (np.all(np.isfinite(env.data.qpos)) and np.all(np.isfinite(env.data.qvel))):
+            stop_reason, stop_k = "nan", k + 1
+            break
+        rec.step(u)
+        if env.fallen():
+            stop_reason, stop_k = "fallen", k + 1
+            break
+        if stop_on_divergence and np.linalg.norm(env.data.qpos[base] - qr[k + 1, base]) > divergence_threshold_m:
+            stop_reason, stop_k = "base_error", k + 1
+            break
+    sim_s = time.perf_counter() - t_sim
+    stop_meta = {"stopped": stop_reason is not None, "stop_reason": stop_reason,
+                 "stop_time_s": None if stop_k is None else float(t[0] + stop_k * dt)}
+    sim = rec.trajectory(controller=controller, plan_contact=plan.meta.get("contact"),
+                         plan_scheme=plan.meta.get("scheme"), mujoco_warnings=env.mujoco_warnings() - warnings0,
+                         controller_info=ctrl.describe(), **stop_meta)
+    met = M.rollout_metrics(sim, robot, goal, plan, divergence_threshold_m=divergence_threshold_m)
+    name = plan_name if plan_name is not None else plan.meta.get("path", plan.meta.get("plan"))
+    out = {"plan": name, "controller": controller, "sim_contact": sim_contact}
+    out.update({k: met[k] for k in M.JSON_KEYS if k in met})
+    out.update({k: v for k, v in met.items() if k not in out})
+    out.update({"robot": robot, "plan_contact": plan.meta.get("contact"), "plan_scheme": plan.meta.get("scheme"),
+                "steps": len(sim.t) - 1, "sim_time_s": sim.duration, "wall_time_s": sim_s,
+                "prepare_time_s": prepare_s, "real_time_factor": (sim.duration / sim_s) if sim_s > 0 else None})
+    return ReplayResult(sim_trajectory=sim, metrics=out, info={"controller": ctrl.describe()})
