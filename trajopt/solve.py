@@ -22,6 +22,9 @@ from trajopt.transcription import Transcription
 SOLVERS = ("ipopt", "sqp", "fatrop")
 #: complementarity relaxation schedule (scaled units, see trajopt.contact.base)
 EPS_SCHEDULE = (1e-2, 1e-3, 1e-4, 1e-5, 1e-6)
+#: IPOPT restarted at a previous primal-dual solution (homotopy stages after the first)
+WARM_START_OPTIONS = {"ipopt.warm_start_init_point": "yes", "ipopt.warm_start_bound_push": 1e-9,
+                      "ipopt.warm_start_mult_bound_push": 1e-9, "ipopt.mu_init": 1e-5}
 
 
 @dataclass
@@ -102,20 +105,25 @@ def solve(problem: Problem, scheme: str = "hermite_simpson", solver: str = "ipop
     opts = _solver_options(solver, verbose, max_iter)
     plugin = {"ipopt": "ipopt", "sqp": "sqpmethod", "fatrop": "fatrop"}[solver]
     nlp_solver = ca.nlpsol("nlp", plugin, tr.nlp, opts)
-    build_s = time.perf_counter() - t_build
 
     w0 = tr.initial_guess(warm_start)
     needs_homotopy = tr.n_products > 0 and complementarity == "relaxed"
     schedule = [e for e in EPS_SCHEDULE if e > eps_final] + [eps_final] if needs_homotopy else [0.0]
+    warm_solver = None
+    if solver == "ipopt" and len(schedule) > 1:  # later stages restart IPOPT from the previous primal-dual point
+        warm_solver = ca.nlpsol("nlp_warm", plugin, tr.nlp, {**opts, **WARM_START_OPTIONS})
+    build_s = time.perf_counter() - t_build
     lam_x = lam_g = None
     stages, iterations, t0 = [], 0, time.perf_counter()
     sol, stats = None, {}
-    for eps in schedule:
+    for stage, eps in enumerate(schedule):
         args = dict(x0=w0, lbx=tr.lbx, ubx=tr.ubx, lbg=tr.lbg, ubg=tr.ubg, p=eps)
-        if lam_x is not None and solver == "ipopt":
+        current = nlp_solver
+        if stage > 0 and warm_solver is not None:
             args.update(lam_x0=lam_x, lam_g0=lam_g)
-        sol = nlp_solver(**args)
-        stats = nlp_solver.stats()
+            current = warm_solver
+        sol = current(**args)
+        stats = current.stats()
         it = int(stats.get("iter_count", 0))
         iterations += it
         stages.append({"eps": eps, "status": stats.get("return_status", "?"), "iterations": it,
@@ -126,11 +134,6 @@ def solve(problem: Problem, scheme: str = "hermite_simpson", solver: str = "ipop
         lam_x, lam_g = sol["lam_x"], sol["lam_g"]
         if not stages[-1]["success"]:
             break
-        if solver == "ipopt" and len(schedule) > 1:
-            nlp_solver = ca.nlpsol("nlp", plugin, tr.nlp, {**opts, "ipopt.warm_start_init_point": "yes",
-                                                           "ipopt.warm_start_bound_push": 1e-9,
-                                                           "ipopt.warm_start_mult_bound_push": 1e-9,
-                                                           "ipopt.mu_init": 1e-4})
     solve_s = time.perf_counter() - t0
     success = bool(stages[-1]["success"])
     wv = np.asarray(sol["x"]).ravel()
