@@ -1,6 +1,7 @@
 """Command line of the planner (DESIGN.md, "Command line").
 
     python -m trajopt list [--json]
+    python -m trajopt reproduce [--out results/] [--robots ...] [--contacts ...] [--schemes ...]
     python -m trajopt solve --robot planar_hopper [--task hop_forward] [--contact soft]
         [--scheme hermite_simpson] [--solver ipopt] [--nodes N] [--goal-x X] [--goal-y Y]
         [--duration T] [--initial-height H] [--variable-dt] [--warm-start PLAN]
@@ -87,6 +88,15 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--out", default=None, help="plan file to write (.npz); default plans/<robot>_<contact>_<scheme>.npz")
     s.add_argument("--plot", default=None, help="write report-style figures to this PNG")
     s.add_argument("--json", action="store_true", help="quiet; one JSON object on the last line of stdout")
+
+    rp = sub.add_parser("reproduce", help="the report's grid: robot x contact model x scheme")
+    rp.add_argument("--out", default="results", help="folder for the table, CSV, plans and figures")
+    rp.add_argument("--robots", nargs="+", default=list(assets.ROBOTS), choices=assets.ROBOTS)
+    rp.add_argument("--contacts", nargs="+", default=list(CONTACT_MODELS), choices=list(CONTACT_MODELS))
+    rp.add_argument("--schemes", nargs="+", default=list(SCHEMES), choices=list(SCHEMES))
+    rp.add_argument("--max-wall-time", type=_positive, default=300.0, help="per solve stage, s")
+    rp.add_argument("--no-plots", action="store_true")
+    rp.add_argument("--json", action="store_true")
     return parser
 
 
@@ -178,6 +188,24 @@ def cmd_solve(args) -> int:
     return EXIT_OK if result.success else EXIT_FAILED
 
 
+def cmd_reproduce(args) -> int:
+    from trajopt.reproduce import markdown_table, run_grid
+
+    out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise UsageError(f"--out {str(out)!r} exists and is not a folder")
+    rows = run_grid(out, args.robots, args.contacts, args.schemes, max_wall_time=args.max_wall_time,
+                    plots=not args.no_plots, verbose=not args.json)
+    solved = sum(bool(r["success"]) for r in rows)
+    if args.json:
+        print(json.dumps({"cells": len(rows), "solved": solved, "table": str(out / "reproduce.md"),
+                          "csv": str(out / "reproduce.csv")}))
+    else:
+        print(markdown_table(rows))
+        print(f"{solved}/{len(rows)} cells solved; table in {out / 'reproduce.md'}")
+    return EXIT_OK if solved == len(rows) else EXIT_FAILED
+
+
 def main(argv: list[str] | None = None) -> int:
     from trajopt.trajectory import TrajectoryError
 
@@ -185,8 +213,8 @@ def main(argv: list[str] | None = None) -> int:
     try:
         args = parser.parse_args(argv)
         if args.command is None:
-            raise UsageError("a command is required: list or solve")
-        return {"list": cmd_list, "solve": cmd_solve}[args.command](args)
+            raise UsageError("a command is required: list, solve or reproduce")
+        return {"list": cmd_list, "solve": cmd_solve, "reproduce": cmd_reproduce}[args.command](args)
     except (UsageError, TrajectoryError, ValueError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return EXIT_USAGE

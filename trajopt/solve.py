@@ -49,9 +49,10 @@ class SolveResult:
                                                "max_complementarity")}
 
 
-def _solver_options(solver: str, verbose: bool, max_iter: int) -> dict:
+def _solver_options(solver: str, verbose: bool, max_iter: int, max_wall_time: float | None = None) -> dict:
     if solver == "ipopt":
-        return {
+        extra = {"ipopt.max_wall_time": float(max_wall_time)} if max_wall_time else {}
+        return {**extra,
             "expand": True,
             "print_time": False,
             "ipopt.print_level": 5 if verbose else 0,
@@ -89,20 +90,22 @@ def _solver_options(solver: str, verbose: bool, max_iter: int) -> dict:
 
 def solve(problem: Problem, scheme: str = "hermite_simpson", solver: str = "ipopt",
           warm_start: Trajectory | None = None, verbose: bool = False,
-          complementarity: str = "relaxed", eps_final: float = 1e-6, max_iter: int = 3000) -> SolveResult:
+          complementarity: str = "relaxed", eps_final: float = 1e-6, max_iter: int = 3000,
+          max_wall_time: float | None = None) -> SolveResult:
     """Transcribe ``problem`` with ``scheme`` and solve it.
 
     Args:
         warm_start: a Trajectory to start from (resampled onto this problem's nodes).
         complementarity: ``relaxed`` (ε homotopy) or ``penalty`` (elastic mode).
         eps_final: last ε of the homotopy (hard contacts), scaled units (m, m/s).
+        max_wall_time: IPOPT's wall-clock limit per stage, s (a stopped solve is a failure).
     """
     sch = get_scheme(scheme)
     if solver not in SOLVERS:
         raise ValueError(f"unknown solver {solver!r}; allowed: {', '.join(SOLVERS)}")
     t_build = time.perf_counter()
     tr = Transcription(problem, sch, complementarity=complementarity)
-    opts = _solver_options(solver, verbose, max_iter)
+    opts = _solver_options(solver, verbose, max_iter, max_wall_time)
     plugin = {"ipopt": "ipopt", "sqp": "sqpmethod", "fatrop": "fatrop"}[solver]
     nlp_solver = ca.nlpsol("nlp", plugin, tr.nlp, opts)
 

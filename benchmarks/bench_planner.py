@@ -1,0 +1,181 @@
+"""Planner benchmarks: solve times, iterations and success rates (medians of repeated runs).
+
+    python -m benchmarks.bench_planner schemes   [--repeats 5]   # planar hop, soft, 4 schemes
+    python -m benchmarks.bench_planner contacts  [--repeats 3]   # every robot x contact, Hermite-Simpson
+    python -m benchmarks.bench_planner random    [--tasks 20]    # seeded random tasks per robot
+    python -m benchmarks.bench_planner scaling                   # N = 25, 50, 100, 200 per scheme
+    python -m benchmarks.bench_planner all --json results/bench_planner.json
+
+Times are wall-clock of the solver (``solve_time_s``: IPOPT iterations, excluding the
+one-off CasADi build, reported separately as ``build_s``). Each figure is the median of
+the repeats; the machine and the load matter, so the JSON records both.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import statistics
+import sys
+import time
+
+import numpy as np
+
+
+def _solve(robot, contact="soft", scheme="hermite_simpson", warm=None, **task_kwargs):
+    from trajopt.problem import Problem
+    from trajopt.solve import solve
+
+    t0 = time.perf_counter()
+    problem = Problem.for_task(robot, contact=contact, **task_kwargs)
+    result = solve(problem, scheme=scheme, warm_start=warm, max_wall_time=300)
+    wall = time.perf_counter() - t0
+    build = result.trajectory.meta.get("build_time_s") if result.trajectory is not None else float("nan")
+    return result, wall, build
+
+
+def _flight_drift(traj) -> float:
+    from trajopt.model import RobotModel
+
+    robot = RobotModel(traj.meta["robot"])
+    touchdown = int(np.argmax(np.linalg.norm(traj.contact_force[:, :, 2], axis=1) > 1.0))
+    com_x = np.array([float(robot.com(q)[0]) for q in traj.q[: max(touchdown, 1)]])
+    return float(np.max(np.abs(com_x - com_x[0])))
+
+
+def _row(results, walls, builds, **extra):
+    ok = [r.success for r in results]
+    return {**extra, "success": f"{sum(ok)}/{len(ok)}",
+            "solve_time_s": statistics.median(r.solve_time_s for r in results),
+            "wall_s": statistics.median(walls), "build_s": statistics.median(builds),
+            "iterations": statistics.median(r.iterations for r in results),
+            "goal_error_m": statistics.median(r.goal_error_m for r in results),
+            "max_complementarity": max(r.max_complementarity for r in results)}
+
+
+def bench_schemes(repeats: int) -> list[dict]:
+    from trajopt.schemes import SCHEMES, get_scheme
+    from assets.tasks import get_task
+
+    rows = []
+    for scheme in SCHEMES:
+        nodes = get_task("planar_hopper").nodes * get_scheme(scheme).default_node_factor
+        runs = [_solve("planar_hopper", scheme=scheme, nodes=nodes) for _ in range(repeats)]
+        row = _row([r for r, _, _ in runs], [w for _, w, _ in runs], [b for _, _, b in runs],
+                   robot="planar_hopper", contact="soft", scheme=scheme, nodes=nodes)
+        traj = runs[0][0].trajectory
+        row["flight_com_drift_m"] = _flight_drift(traj) if traj is not None else float("nan")
+        rows.append(row)
+        print(_fmt(row), flush=True)
+    return rows
+
+
+def bench_contacts(repeats: int) -> list[dict]:
+    import assets
+    from trajopt.contact import CONTACT_MODELS
+
+    rows = []
+    for robot in assets.ROBOTS:
+        soft_plan = None
+        for contact in CONTACT_MODELS:
+            runs = [_solve(robot, contact=contact, warm=soft_plan) for _ in range(repeats)]
+            if contact == "soft" and runs[0][0].success:
+                soft_plan = runs[0][0].trajectory
+            row = _row([r for r, _, _ in runs], [w for _, w, _ in runs], [b for _, _, b in runs],
+                       robot=robot, contact=contact, scheme="hermite_simpson",
+                       warm_start="soft" if contact != "soft" and soft_plan is not None else "none")
+            rows.append(row)
+            print(_fmt(row), flush=True)
+    return rows
+
+
+def random_tasks(robot: str, n: int, seed: int = 0) -> list[dict]:
+    """The seeded random task set: planar hopper goals 0.4–1.5 m and start heights 0.1–0.4 m;
+    3D hopper goals in the 0.8 m square [0, 0.8]²; biped goals 0.5–1.2 m."""
+    rng = np.random.default_rng(seed)
+    tasks = []
+    for _ in range(n):
+        if robot == "planar_hopper":
+            tasks.append({"goal": [float(rng.uniform(0.4, 1.5))], "initial_height": float(rng.uniform(0.1, 0.4))})
+        elif robot == "hopper3d":
+            tasks.append({"goal": [float(v) for v in rng.uniform(0.0, 0.8, 2)]})
+        else:
+            tasks.append({"goal": [float(rng.uniform(0.5, 1.2))]})
+    return tasks
+
+
+def bench_random(n: int, robots, tol: float = 0.02) -> list[dict]:
+    rows = []
+    for robot in robots:
+        outcomes, times = [], []
+        for i, kw in enumerate(random_tasks(robot, n)):
+            result, wall, _ = _solve(robot, **kw)
+            ok = bool(result.success and result.goal_error_m <= tol)
+            outcomes.append(ok)
+            times.append(result.solve_time_s)
+            print(f"  {robot} task {i:2d} {kw}: {'ok' if ok else 'FAIL'} {result.status} "
+                  f"{result.solve_time_s:.2f}s goal err {100 * result.goal_error_m:.2f} cm", flush=True)
+        row = {"robot": robot, "contact": "soft", "scheme": "hermite_simpson", "tasks": n,
+               "success_rate": sum(outcomes) / n, "median_solve_time_s": statistics.median(times),
+               "max_solve_time_s": max(times)}
+        rows.append(row)
+        print(_fmt(row), flush=True)
+    return rows
+
+
+def bench_scaling() -> list[dict]:
+    from trajopt.schemes import SCHEMES
+
+    rows = []
+    for scheme in SCHEMES:
+        for nodes in (25, 50, 100, 200):
+            result, wall, build = _solve("planar_hopper", scheme=scheme, nodes=nodes)
+            row = {"scheme": scheme, "nodes": nodes, "success": result.success, "status": result.status,
+                   "iterations": result.iterations, "solve_time_s": result.solve_time_s,
+                   "time_per_iteration_ms": 1e3 * result.solve_time_s / max(result.iterations, 1), "build_s": build}
+            rows.append(row)
+            print(_fmt(row), flush=True)
+    return rows
+
+
+def _fmt(row: dict) -> str:
+    return "  ".join(f"{k}={v:.4g}" if isinstance(v, float) else f"{k}={v}" for k, v in row.items())
+
+
+def machine() -> dict:
+    return {"cpus": os.cpu_count(), "platform": platform.platform(), "python": platform.python_version(),
+            "load_avg_1min": os.getloadavg()[0]}
+
+
+def main(argv=None) -> int:
+    import assets
+
+    parser = argparse.ArgumentParser(prog="python -m benchmarks.bench_planner")
+    parser.add_argument("what", choices=["schemes", "contacts", "random", "scaling", "all"])
+    parser.add_argument("--repeats", type=int, default=5)
+    parser.add_argument("--tasks", type=int, default=20)
+    parser.add_argument("--robots", nargs="+", default=list(assets.ROBOTS))
+    parser.add_argument("--json", default=None, help="also write the figures to this JSON file")
+    args = parser.parse_args(argv)
+    out = {"machine": machine()}
+    if args.what in ("schemes", "all"):
+        out["schemes"] = bench_schemes(args.repeats)
+    if args.what in ("contacts", "all"):
+        out["contacts"] = bench_contacts(max(1, min(args.repeats, 3)))
+    if args.what in ("random", "all"):
+        out["random"] = bench_random(args.tasks, args.robots)
+    if args.what in ("scaling", "all"):
+        out["scaling"] = bench_scaling()
+    out["machine"]["load_avg_1min_end"] = os.getloadavg()[0]
+    text = json.dumps(out, indent=1, default=float)
+    if args.json:
+        from trajopt.reproduce import write_atomic
+        from pathlib import Path
+        write_atomic(Path(args.json), text)
+    print(json.dumps(out, default=float))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

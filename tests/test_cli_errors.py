@@ -1,0 +1,87 @@
+"""Bad input to the planner's command line: one clear line on stderr, exit code 2, no
+traceback, nothing written (issue 8, hardening)."""
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope="module")
+def plans(tmp_path_factory):
+    """A real (short, cheap) plan of each of two robots, and broken files derived from one."""
+    from trajopt.contact.base import NoContact
+    from trajopt.problem import Problem
+    from trajopt.solve import solve
+
+    folder = tmp_path_factory.mktemp("plans")
+    out = {}
+    for robot in ("planar_hopper", "biped"):
+        problem = Problem.for_task(robot, contact="soft", nodes=6, duration=0.1)
+        problem.contact = NoContact(problem.robot)  # free fall: a trivially solvable plan
+        result = solve(problem, scheme="trapezoidal")
+        assert result.success
+        out[robot] = result.trajectory.save(folder / f"{robot}.npz")
+    good = out["planar_hopper"].read_bytes()
+    (folder / "truncated.npz").write_bytes(good[: len(good) // 3])
+    np.savez(folder / "foreign.npz", x=np.zeros(4))
+    from trajopt.trajectory import Trajectory
+    t = Trajectory.load(out["planar_hopper"])
+    t.meta["mjcf_sha256"] = "f" * 64
+    t.save(folder / "stale.npz")
+    (folder / "a_file").write_text("not a folder")
+    return folder
+
+
+def _run(args, cwd):
+    return subprocess.run([sys.executable, "-m", "trajopt", *args], cwd=cwd, capture_output=True, text=True,
+                          timeout=120, env={"PYTHONPATH": str(REPO), "PATH": "/usr/bin:/bin"})
+
+
+SOLVE = ["solve", "--robot", "planar_hopper"]
+CASES = {
+    "unknown robot": (["solve", "--robot", "quadruped"], "invalid choice"),
+    "unknown task": (SOLVE + ["--task", "backflip"], "unknown task"),
+    "unknown contact": (SOLVE + ["--contact", "sticky"], "invalid choice"),
+    "unknown scheme": (SOLVE + ["--scheme", "rk4"], "invalid choice"),
+    "unknown solver": (SOLVE + ["--solver", "snopt"], "invalid choice"),
+    "zero nodes": (SOLVE + ["--nodes", "0"], "at least 2"),
+    "non-integer nodes": (SOLVE + ["--nodes", "5.5"], "not an integer"),
+    "zero duration": (SOLVE + ["--duration", "0"], "must be positive"),
+    "negative duration": (SOLVE + ["--duration", "-1"], "must be positive"),
+    "NaN goal": (SOLVE + ["--goal-x", "nan"], "not a finite number"),
+    "infinite goal": (SOLVE + ["--goal-x", "inf"], "not a finite number"),
+    "goal out of reach": (SOLVE + ["--goal-x", "25"], "out of reach"),
+    "goal-y on a planar robot": (SOLVE + ["--goal-y", "0.5"], "planar"),
+    "negative start height": (SOLVE + ["--initial-height", "-0.2"], "initial height"),
+    "out not .npz": (SOLVE + ["--out", "plan.txt"], "must end in .npz"),
+    "out under a file": (SOLVE + ["--out", "a_file/plan.npz"], "is not a folder"),
+    "plot under a file": (SOLVE + ["--plot", "a_file/p.png"], "is not a folder"),
+    "missing warm start": (SOLVE + ["--warm-start", "nope.npz"], "does not exist"),
+    "truncated warm start": (SOLVE + ["--warm-start", "truncated.npz"], "corrupt or truncated"),
+    "foreign warm start": (SOLVE + ["--warm-start", "foreign.npz"], "not a trajectory file"),
+    "stale warm start": (SOLVE + ["--warm-start", "stale.npz"], "different MJCF"),
+    "warm start of another robot": (SOLVE + ["--warm-start", "biped.npz"], "is for robot 'biped'"),
+    "no command": ([], "a command is required"),
+    "unknown command": (["fly"], "invalid choice"),
+    "reproduce into a file": (["reproduce", "--out", "a_file"], "not a folder"),
+}
+
+
+@pytest.mark.parametrize("name", list(CASES))
+def test_bad_input_is_one_line_exit_2_nothing_written(plans, name):
+    args, words = CASES[name]
+    before = sorted(p.name for p in plans.rglob("*"))
+    proc = _run(args, cwd=plans)
+    after = sorted(p.name for p in plans.rglob("*"))
+    assert proc.returncode == 2, (proc.returncode, proc.stderr[-500:])
+    lines = [line for line in proc.stderr.splitlines() if line.strip()]
+    assert len(lines) == 1 and lines[0].startswith("error:"), proc.stderr
+    assert words in lines[0], lines[0]
+    assert "Traceback" not in proc.stderr + proc.stdout
+    assert before == after, set(after) ^ set(before)
