@@ -1,0 +1,222 @@
+"""RL baselines (validate.rl): real stable-baselines3, tiny budgets.
+
+* ``import validate`` (and the RL modules' import) pull in neither stable-baselines3 nor torch;
+* smoke: PPO and SAC learn ~2k / ~1k steps on every env, save, load, evaluate on two simulator
+  variants, metrics finite with the right keys;
+* a fixed known controller (zero control) gives the same metrics through the RL evaluator and
+  through plan replay of the same zero-control trajectory (``validate.replay``);
+* the cost J of the evaluator agrees with the env's own return (same weights);
+* the command line: bad input → one line, exit 2; train/eval/compare write their files.
+"""
+from __future__ import annotations
+
+import json
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytest.importorskip("stable_baselines3")
+
+from assets import ROBOTS  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+
+#: tiny but real: PPO 2 envs × 256 steps × 4 updates; SAC 1000 steps, 700 gradient steps
+SMOKE = {
+    "ppo": dict(timesteps=2048, n_envs=2, overrides={"batch_size": 128, "n_epochs": 2}),
+    "sac": dict(timesteps=1000, n_envs=1, overrides={"learning_starts": 300, "batch_size": 64,
+                                                     "policy_kwargs": {"net_arch": [64, 64]}}),
+}
+METRIC_KEYS = {"success", "final_goal_error_m", "standing", "max_penetration_m", "foot_slip_m",
+               "mujoco_warnings", "time_to_divergence_s", "cost_J", "effort", "fell_at_s"}
+
+
+def test_import_validate_does_not_import_sb3_or_torch():
+    code = ("import sys, validate, validate.rl, validate.rl.cli, validate.rl.compare, "
+            "validate.rl.evaluate, validate.rl.policy, validate.rl.rollout, validate.rl.train, "
+            "validate.rl.wrappers, validate.rl.hyperparams, validate.rl.metrics\n"
+            "bad = [m for m in ('stable_baselines3', 'torch') if m in sys.modules]\n"
+            "assert not bad, bad")
+    subprocess.run([sys.executable, "-c", code], check=True, cwd=ROOT)
+
+
+@pytest.fixture(scope="module")
+def runs(tmp_path_factory):
+    """One tiny training run per (algo, robot): {(algo, robot): (run_dir, summary)}."""
+    from validate.rl.train import train
+
+    base = tmp_path_factory.mktemp("rl")
+    out = {}
+    for algo, cfg in SMOKE.items():
+        for robot in ROBOTS:
+            d = base / f"{robot}_{algo}"
+            s = train(robot, algo, cfg["timesteps"], seed=1, out=d, n_envs=cfg["n_envs"],
+                      overrides=cfg["overrides"], log_every_s=0, stream=open("/dev/null", "w"))
+            out[(algo, robot)] = (d, s)
+    return out
+
+
+@pytest.mark.parametrize("algo", ["ppo", "sac"])
+@pytest.mark.parametrize("robot", ROBOTS)
+def test_smoke_train_save_load_evaluate(runs, algo, robot):
+    from validate.rl.evaluate import evaluate, save_evaluation
+    from validate.rl.policy import SB3Policy
+
+    run_dir, summary = runs[(algo, robot)]
+    assert summary["status"] == "done" and summary["env_steps"] >= SMOKE[algo]["timesteps"]
+    assert summary["wall_clock_s"] > 0
+    for f in ("model.zip", "vecnormalize.pkl", "train.json", "progress.csv"):
+        assert (run_dir / f).is_file(), f
+    info = json.loads((run_dir / "train.json").read_text())
+    assert info["robot"] == robot and info["algo"] == algo and info["status"] == "done"
+
+    policy = SB3Policy(run_dir)
+    obs = np.zeros(policy.obs_rms.mean.shape)
+    u = policy(obs)
+    from validate.rl.policy import ctrl_range
+    lo, hi = ctrl_range(robot)
+    assert u.shape == lo.shape and np.all(u >= lo - 1e-9) and np.all(u <= hi + 1e-9)
+
+    res = evaluate(policy, robot, ["mujoco", "spring_damper"], seeds=[0], horizon_s=0.5)
+    assert len(res["rows"]) == 2
+    for row in res["rows"]:
+        assert METRIC_KEYS <= set(row), METRIC_KEYS - set(row)
+        for k in ("final_goal_error_m", "cost_J", "effort", "max_penetration_m", "foot_slip_m", "env_return"):
+            assert math.isfinite(row[k]), (k, row[k])
+        assert isinstance(row["success"], bool)
+        assert row["cost_J"] >= 0 and row["effort"] >= 0
+    for agg in res["by_sim_contact"].values():
+        assert agg["n"] == 1 and 0.0 <= agg["success_rate"] <= 1.0
+    jpath, cpath = save_evaluation(res, run_dir)
+    assert json.loads(jpath.read_text())["overall"]["n"] == 2
+    assert cpath.read_text().count("\n") == 3
+
+
+def _zero_plan(traj):
+    from trajopt.trajectory import Trajectory
+
+    meta = dict(traj.meta, scheme="trapezoidal", contact="soft")
+    return Trajectory(t=traj.t, q=traj.q, v=traj.v, a=traj.a, u=np.zeros_like(traj.u),
+                      contact_force=traj.contact_force, qfrc_external=traj.qfrc_external, meta=meta)
+
+
+@pytest.mark.parametrize("robot", ROBOTS)
+def test_zero_controller_same_metrics_as_plan_replay(robot):
+    """Zero control, no reset noise: the RL evaluator at the replay's 2 ms step with the
+    replay's stop-on-fall equals ``validate.replay`` (open loop) of the same zero-control
+    trajectory, key for key; at the policies' 10 ms step the final state is the same."""
+    from validate.metrics import JSON_KEYS
+    from validate.replay import replay
+    from validate.rl.evaluate import evaluate
+    from validate.rl.policy import ConstantPolicy
+
+    policy = ConstantPolicy.zeros(robot)
+    res = evaluate(policy, robot, ["mujoco"], seeds=[0], horizon_s=2.0, reset_noise_scale=0.0,
+                   frame_skip=1, stop_on_fall=True)
+    row = res["rows"][0]
+    from validate.rl.rollout import rollout
+    traj, _ = rollout(policy, robot, "mujoco", horizon_s=2.0, reset_noise_scale=0.0, frame_skip=1,
+                      stop_on_fall=True)
+    rep = replay(_zero_plan(traj), "open_loop", "mujoco", stop_on_divergence=False).metrics
+    keys = [k for k in JSON_KEYS if k not in ("plan", "controller", "base_rmse_m", "state_rmse",
+                                              "time_to_divergence_s")] + ["standing"]
+    for k in keys:
+        assert row[k] == pytest.approx(rep[k], abs=1e-12), k
+    from validate.rl.metrics import task_cost
+    rep_cost = task_cost(replay(_zero_plan(traj), "open_loop", "mujoco").sim_trajectory, robot)
+    assert row["cost_J"] == pytest.approx(rep_cost["cost_J"], rel=1e-12)
+
+    # the RL control period (frame_skip 5) integrates the same physics steps: same final state
+    row5 = evaluate(policy, robot, ["mujoco"], seeds=[0], horizon_s=1.0, reset_noise_scale=0.0)["rows"][0]
+    row1 = evaluate(policy, robot, ["mujoco"], seeds=[0], horizon_s=1.0, reset_noise_scale=0.0,
+                    frame_skip=1)["rows"][0]
+    assert row5["final_goal_error_m"] == pytest.approx(row1["final_goal_error_m"], abs=1e-12)
+    assert row5["success"] == row1["success"] and row5["standing"] == row1["standing"]
+    assert row5["cost_J"] == pytest.approx(row1["cost_J"], rel=2e-2)
+
+
+@pytest.mark.parametrize("robot", ROBOTS)
+def test_cost_matches_env_return(robot):
+    """J's running part and the effort use the env's weights: −return ≈ ∫running + effort."""
+    from assets.tasks import get_task
+    from validate.rl.metrics import task_cost
+    from validate.rl.policy import ConstantPolicy
+    from validate.rl.rollout import rollout
+
+    traj, info = rollout(ConstantPolicy.zeros(robot), robot, "mujoco", horizon_s=0.8)
+    task = get_task(robot)
+    e = np.hstack([traj.q[-1], traj.v[-1]]) - task.goal_state(traj.meta["goal"])
+    running = task_cost(traj, robot)["cost_J"] - float(np.sum(task.H() * e * e))
+    assert -info["env_return"] == pytest.approx(running + task_cost(traj, robot)["effort"], rel=0.03)
+
+
+def _cli(*args, json_out=False):
+    proc = subprocess.run([sys.executable, "-m", "validate.rl.cli", *args], cwd=ROOT,
+                          capture_output=True, text=True)
+    return proc
+
+
+@pytest.mark.parametrize("args, needle", [
+    (["train", "--robot", "quadruped", "--algo", "ppo"], "quadruped"),
+    (["train", "--robot", "biped", "--algo", "td3"], "td3"),
+    (["train", "--robot", "biped", "--algo", "ppo", "--set", "lr=1"], "lr"),
+    (["train", "--robot", "biped", "--algo", "ppo", "--timesteps", "-5"], "positive"),
+    (["eval", "/nonexistent/run"], "not an RL run folder"),
+    (["eval", "--controller", "zero"], "--robot"),
+    (["eval", "--controller", "zero", "--robot", "biped", "--sim-contacts", "rubber"], "rubber"),
+    ([], "choose a command"),
+])
+def test_cli_bad_input_one_line_exit_2(args, needle):
+    proc = _cli(*args)
+    assert proc.returncode == 2, proc.stderr
+    lines = [ln for ln in proc.stderr.splitlines() if ln.strip() and "Warn" not in ln and "gym.logger" not in ln]
+    assert len(lines) == 1 and needle in lines[0], proc.stderr
+    assert "Traceback" not in proc.stderr
+
+
+def test_cli_eval_zero_and_compare(runs, tmp_path):
+    out = tmp_path / "zero"
+    proc = _cli("eval", "--controller", "zero", "--robot", "biped", "--sim-contacts", "mujoco",
+                "--seeds", "2", "--horizon", "0.3", "--out", str(out), "--json")
+    assert proc.returncode == 0, proc.stderr
+    summary = json.loads(proc.stdout.strip().splitlines()[-1])
+    assert summary["overall"]["n"] == 2 and (out / "eval.json").is_file()
+
+    # compare: the RL runs of the fixture (evaluated on one variant), no planner data
+    from validate.rl import compare as C
+    from validate.rl.evaluate import evaluate, save_evaluation
+    from validate.rl.policy import SB3Policy
+
+    rl_dir = tmp_path / "rl"
+    rl_dir.mkdir()
+    for (algo, robot), (run_dir, _) in runs.items():
+        if robot != "planar_hopper":
+            continue
+        link = rl_dir / run_dir.name
+        link.symlink_to(run_dir)
+        save_evaluation(evaluate(SB3Policy(run_dir), robot, ["mujoco"], [0], horizon_s=0.3), link)
+    study = tmp_path / "results"
+    study.mkdir()
+    (study / "study.csv").write_text(
+        "robot,plan_contact,controller,sim_contact,success,final_goal_error_m,solve_time_s,prepare_time_s\n"
+        "planar_hopper,soft,tvlqr,mujoco,True,0.01,12.0,3.0\n"
+        "planar_hopper,soft,tvlqr,smooth,False,0.30,12.0,3.0\n"
+        "planar_hopper,soft,open_loop,mujoco,False,0.50,12.0,0.0\n")
+    rows = C.compare(study, rl_dir, plans=[], robots=["planar_hopper"], evaluate_missing=False)
+    methods = [r["method"] for r in rows]
+    assert methods[:3] == ["planner soft + tvlqr", "planner hard_noslip + tvlqr", "planner hard_coulomb + tvlqr"]
+    assert sorted(methods[3:]) == ["PPO", "SAC"]
+    soft = rows[0]
+    assert soft["success_rate"] == 0.5 and soft["success_mujoco"] == 1.0
+    assert soft["mean_goal_error_m"] == pytest.approx(0.155) and soft["compute_s"] == pytest.approx(15.0)
+    assert rows[1]["source"] == "not available"
+    ppo = next(r for r in rows if r["method"] == "PPO")
+    assert ppo["env_steps"] == SMOKE["ppo"]["timesteps"] and ppo["n_rollouts"] == 1
+    md, cs = C.write(rows, tmp_path / "cmp")
+    text = md.read_text()
+    assert "| planar_hopper | PPO |" in text and "not available" in text
+    assert cs.read_text().splitlines()[0].startswith("robot,method")

@@ -1,0 +1,258 @@
+"""Command line of the RL baselines: ``python -m validate rl ...`` → :func:`main`.
+
+    rl train --robot R --algo ppo|sac [--timesteps N] [--seed S] [--out DIR] [--sim-contact V]
+             [--n-envs N] [--episode-steps N] [--action-repeat K] [--goal-range LO,HI]
+             [--set KEY=VALUE ...]
+             [--eval-every N] [--checkpoint-every N] [--log-every S] [--progress-bar]
+             [--evaluate] [--json]
+    rl eval  RUN_DIR [--model final|best|PATH] [--sim-contacts all|V,V,...] [--seeds N]
+             [--horizon S] [--out DIR] [--json]
+    rl eval  --controller zero --robot R [...]          (a fixed known controller)
+    rl compare [--results results] [--rl-dir DIR] [--plans P.npz ...] [--out results/rl/compare]
+             [--no-evaluate] [--json]
+
+Exit codes: 0 done, 2 bad input (one line on stderr naming what was wrong and what is
+allowed; nothing written). With ``--json`` the last stdout line is one JSON object.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from pathlib import Path
+
+import assets
+from envs.contact_variants import SIM_CONTACTS
+from validate.rl import ALGOS
+
+EXIT_OK, EXIT_USAGE = 0, 2
+
+
+class UsageError(ValueError):
+    """Bad input: one line, exit code 2."""
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):
+        raise UsageError(message)
+
+
+def _pos_int(text: str) -> int:
+    try:
+        v = int(float(text)) if "e" in text.lower() else int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+    if v < 1:
+        raise argparse.ArgumentTypeError(f"must be a positive integer, got {text}")
+    return v
+
+
+def _nonneg_int(text: str) -> int:
+    if text == "0":
+        return 0
+    return _pos_int(text)
+
+
+def _pos_float(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not (math.isfinite(v) and v > 0):
+        raise argparse.ArgumentTypeError(f"must be a positive number, got {text}")
+    return v
+
+
+def _variants(text: str) -> list[str]:
+    if text == "all":
+        return list(SIM_CONTACTS)
+    names = [t.strip() for t in text.split(",") if t.strip()]
+    bad = [n for n in names if n not in SIM_CONTACTS]
+    if bad or not names:
+        raise argparse.ArgumentTypeError(f"unknown sim contact {bad[0] if bad else text!r}; "
+                                         f"allowed: all or a comma list of {', '.join(SIM_CONTACTS)}")
+    return names
+
+
+def _range(text: str) -> tuple[float, float]:
+    try:
+        lo, hi = (float(v) for v in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not LO,HI (two numbers, m)") from None
+    if not (math.isfinite(lo) and math.isfinite(hi) and lo <= hi):
+        raise argparse.ArgumentTypeError(f"{text!r}: need finite LO <= HI")
+    return lo, hi
+
+
+def _value(text: str):
+    try:
+        return json.loads(text)
+    except ValueError:
+        return text
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = _Parser(prog="python -m validate rl", description="RL baselines (stable-baselines3).")
+    sub = p.add_subparsers(dest="command", parser_class=_Parser)
+
+    t = sub.add_parser("train", help="train PPO or SAC on one robot")
+    t.add_argument("--robot", required=True, choices=assets.ROBOTS)
+    t.add_argument("--algo", required=True, choices=ALGOS)
+    t.add_argument("--timesteps", type=_pos_int, default=None, help="env steps (default: per algo)")
+    t.add_argument("--seed", type=int, default=0)
+    t.add_argument("--out", default=None, help="run folder (default results/rl/<robot>_<algo>_s<seed>)")
+    t.add_argument("--sim-contact", default="mujoco", choices=SIM_CONTACTS)
+    t.add_argument("--n-envs", type=_pos_int, default=None)
+    t.add_argument("--episode-steps", type=_pos_int, default=None, help="training episode length, env steps")
+    t.add_argument("--action-repeat", type=_pos_int, default=None)
+    t.add_argument("--goal-range", type=_range, default=None, metavar="LO,HI",
+                   help="draw each training episode's goal from [LO, HI] m per goal axis")
+    t.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="override a hyperparameter (JSON value), e.g. --set learning_rate=1e-4")
+    t.add_argument("--eval-every", type=_nonneg_int, default=None, help="env steps between evaluations (0: off)")
+    t.add_argument("--checkpoint-every", type=_nonneg_int, default=None, help="env steps between checkpoints (0: off)")
+    t.add_argument("--log-every", type=_pos_float, default=30.0, help="seconds between log lines")
+    t.add_argument("--progress-bar", action="store_true")
+    t.add_argument("--evaluate", action="store_true", help="run `rl eval` on the result (all variants)")
+    t.add_argument("--json", action="store_true")
+
+    e = sub.add_parser("eval", help="evaluate a trained run (or a fixed controller)")
+    e.add_argument("run", nargs="?", default=None, help="run folder of `rl train`")
+    e.add_argument("--model", default="final", help="final, best, or a model .zip")
+    e.add_argument("--controller", default=None, choices=["zero"], help="evaluate a fixed controller instead")
+    e.add_argument("--robot", default=None, choices=assets.ROBOTS, help="with --controller")
+    e.add_argument("--sim-contacts", type=_variants, default=list(SIM_CONTACTS))
+    e.add_argument("--seeds", type=_pos_int, default=5)
+    e.add_argument("--horizon", type=_pos_float, default=None, help="s (default: the task's duration)")
+    e.add_argument("--out", default=None, help="folder for eval.json/eval.csv (default: the run folder)")
+    e.add_argument("--json", action="store_true")
+
+    c = sub.add_parser("compare", help="planner vs PPO vs SAC table")
+    c.add_argument("--results", default="results")
+    c.add_argument("--rl-dir", default=None)
+    c.add_argument("--plans", nargs="*", default=None, help="plan files to replay if no study CSV")
+    c.add_argument("--out", default="results/rl/compare", help="writes <out>.md and <out>.csv")
+    c.add_argument("--no-evaluate", action="store_true", help="skip runs that have no eval.json")
+    c.add_argument("--json", action="store_true")
+    return p
+
+
+def _overrides(pairs: list[str]) -> dict:
+    out = {}
+    for pair in pairs:
+        if "=" not in pair:
+            raise UsageError(f"--set {pair!r}: expected KEY=VALUE")
+        key, value = pair.split("=", 1)
+        out[key.strip()] = _value(value.strip())
+    return out
+
+
+def cmd_train(args) -> int:
+    from validate.rl.hyperparams import DEFAULTS
+    from validate.rl.train import train
+
+    overrides = _overrides(args.set)
+    allowed = set(DEFAULTS[args.algo]) - {"n_timesteps", "n_envs"}
+    bad = [k for k in overrides if k not in allowed]
+    if bad:
+        raise UsageError(f"--set {bad[0]!r} is not a {args.algo} hyperparameter; allowed: {', '.join(sorted(allowed))}")
+    env_over = {}
+    if args.episode_steps is not None:
+        env_over["max_episode_steps"] = args.episode_steps
+    if args.action_repeat is not None:
+        env_over["action_repeat"] = args.action_repeat
+    if args.goal_range is not None:
+        env_over["goal_range"] = list(args.goal_range)
+    if args.out is not None and Path(args.out).exists() and not Path(args.out).is_dir():
+        raise UsageError(f"--out {args.out!r} exists and is not a folder")
+    stream = sys.stderr if args.json else sys.stdout
+    summary = train(args.robot, args.algo, args.timesteps, args.seed, args.out, args.sim_contact,
+                    n_envs=args.n_envs, overrides=overrides, env_overrides=env_over,
+                    log_every_s=args.log_every, progress_bar=args.progress_bar,
+                    checkpoint_every=args.checkpoint_every, eval_every=args.eval_every, stream=stream)
+    out = {k: summary[k] for k in ("robot", "algo", "seed", "sim_contact", "env_steps",
+                                   "wall_clock_s", "env_steps_per_s", "run_dir")}
+    if args.evaluate:
+        from validate.rl.evaluate import evaluate, save_evaluation
+        from validate.rl.policy import SB3Policy
+
+        res = evaluate(SB3Policy(summary["run_dir"]), args.robot, list(SIM_CONTACTS), range(5), stream=stream)
+        save_evaluation(res, summary["run_dir"])
+        out["eval"] = res["overall"]
+    if args.json:
+        print(json.dumps(out, default=float))
+    else:
+        print(f"trained {args.algo} on {args.robot}: {out['env_steps']} env steps in "
+              f"{out['wall_clock_s']:.0f} s ({out['env_steps_per_s']:.0f} steps/s) → {out['run_dir']}")
+    return EXIT_OK
+
+
+def cmd_eval(args) -> int:
+    from validate.rl.evaluate import evaluate, save_evaluation
+    from validate.rl.policy import ConstantPolicy, SB3Policy
+
+    if args.controller is not None:
+        if args.run is not None:
+            raise UsageError("give either a run folder or --controller, not both")
+        if args.robot is None:
+            raise UsageError("--controller needs --robot (one of " + ", ".join(assets.ROBOTS) + ")")
+        policy, robot = ConstantPolicy.zeros(args.robot), args.robot
+        folder = Path(args.out) if args.out else Path("results/rl") / f"{robot}_zero"
+    else:
+        if args.run is None:
+            raise UsageError("give a run folder of `rl train` (or --controller zero --robot R)")
+        run = Path(args.run)
+        if args.model == "final":
+            model = None
+        elif args.model == "best":
+            model = run / "best_model.zip"
+        else:
+            model = Path(args.model)
+        policy = SB3Policy(run, model)
+        if args.model != "final":
+            policy.name = f"{policy.algo}:{args.model if args.model == 'best' else Path(args.model).stem}"
+        robot = policy.robot
+        folder = Path(args.out) if args.out else run
+    stream = sys.stderr if args.json else sys.stdout
+    res = evaluate(policy, robot, args.sim_contacts, range(args.seeds), horizon_s=args.horizon, stream=stream)
+    stem = "eval" if args.model == "final" else f"eval_{Path(args.model).stem}"
+    jpath, _ = save_evaluation(res, folder, stem)
+    summary = {"robot": robot, "controller": res["controller"], "horizon_s": res["horizon_s"],
+               "overall": res["overall"], "by_sim_contact": res["by_sim_contact"], "file": str(jpath)}
+    if args.json:
+        print(json.dumps(summary, default=float))
+    else:
+        o = res["overall"]
+        print(f"{robot} {res['controller']}: success {o['success_rate']:.0%} over {o['n']} rollouts, "
+              f"goal error {o['mean_final_goal_error_m']:.3f} m, J {o['mean_cost_J']:.2f} → {jpath}")
+    return EXIT_OK
+
+
+def cmd_compare(args) -> int:
+    from validate.rl.compare import compare, markdown, write
+
+    rows = compare(args.results, args.rl_dir, args.plans, evaluate_missing=not args.no_evaluate)
+    md, cs = write(rows, args.out)
+    if args.json:
+        print(json.dumps({"rows": rows, "markdown": str(md), "csv": str(cs)}, default=float))
+    else:
+        print(markdown(rows), end="")
+        print(f"→ {md}, {cs}")
+    return EXIT_OK
+
+
+def main(argv=None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    try:
+        args = build_parser().parse_args(argv)
+        if args.command is None:
+            raise UsageError("choose a command: train, eval or compare")
+        return {"train": cmd_train, "eval": cmd_eval, "compare": cmd_compare}[args.command](args)
+    except (UsageError, ValueError) as exc:
+        print(f"error: {str(exc).splitlines()[0] if str(exc) else type(exc).__name__}", file=sys.stderr)
+        return EXIT_USAGE
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,98 @@
+"""Simulate a policy in one environment and record the run as a ``Trajectory``.
+
+The robot starts from the task's initial state (``Task.initial_state``, foot at the task's
+clearance, at rest) plus the env's uniform reset noise ``±reset_noise_scale`` drawn from
+``seed`` — the only randomness of an evaluation of a deterministic policy. It is then
+simulated for ``horizon_s`` (default: the task's duration t_f, the planner's horizon, so the
+final goal error and the cost J are the same quantities as in plan replay) with the env's
+control period (``frame_skip`` 5 → 0.01 s, or ``frame_skip``) and *no* termination.
+
+A fall is handled as plan replay handles it — the run counts as stopped there (``meta``:
+``stopped``, ``stop_reason = "fallen"``, ``stop_time_s``; so ``success`` is False) — but, unless
+``stop_on_fall``, the simulation goes on to the horizon so that the cost J covers the same
+horizon for every run (the fallen robot keeps paying, as in training). NaN states and MuJoCo
+warnings stop the run for good (the recording ends at the last valid sample).
+
+The recording is :class:`validate.sim.Recorder` (the same one plan replay uses): sample k is the
+state after k env steps, ``u[k]`` the control applied from k to k+1, ``contact_force[k]`` the
+ground force of the last physics step before k, in N, world frame.
+"""
+from __future__ import annotations
+
+import math
+
+import gymnasium as gym
+import numpy as np
+
+from validate.rl.wrappers import env_id
+
+
+def make_eval_env(robot: str, sim_contact: str = "mujoco", goal=None,
+                  reset_noise_scale: float | None = None, frame_skip: int | None = None):
+    """The unwrapped env of ``robot`` for evaluation (no termination on a fall)."""
+    kw = {"sim_contact": sim_contact, "terminate_when_fallen": False, "disable_env_checker": True}
+    if goal is not None:
+        kw["goal"] = goal
+    if reset_noise_scale is not None:
+        kw["reset_noise_scale"] = reset_noise_scale
+    if frame_skip is not None:
+        kw["frame_skip"] = frame_skip
+    return gym.make(env_id(robot), **kw).unwrapped
+
+
+def rollout(policy, robot: str, sim_contact: str = "mujoco", seed: int = 0,
+            horizon_s: float | None = None, goal=None, reset_noise_scale: float | None = None,
+            frame_skip: int | None = None, stop_on_fall: bool = False, env=None):
+    """Run ``policy`` (``ctrl = policy(obs)``, see :mod:`validate.rl.policy`) once.
+
+    Returns ``(trajectory, info)``: the recorded ``Trajectory`` (meta: ``controller``, ``seed``,
+    ``fell_at_s``, ``stopped``, ``stop_reason``, ``stop_time_s``, ``mujoco_warnings``,
+    ``env_return``, ``horizon_s``) and ``info`` with the env's return (sum of the rewards: the
+    negated running cost and effort at the env's own quadrature), ``fell_at_s`` and ``steps``.
+    """
+    from validate.sim import Recorder
+
+    if env is None:
+        env = make_eval_env(robot, sim_contact, goal=goal, reset_noise_scale=reset_noise_scale,
+                            frame_skip=frame_skip)
+    elif env.robot != robot or env.sim_contact != sim_contact:
+        raise ValueError(f"env is {env.robot}/{env.sim_contact}, the rollout needs {robot}/{sim_contact}")
+    horizon = env.task.duration if horizon_s is None else float(horizon_s)
+    if not (math.isfinite(horizon) and horizon > 0):
+        raise ValueError(f"horizon must be a positive number of seconds, got {horizon_s!r}")
+    steps = int(math.floor(horizon / env.dt + 1e-9))
+    lo, hi = env.model.actuator_ctrlrange.T
+    obs, _ = env.reset(seed=int(seed))
+    rec = Recorder(env, meta={"controller": getattr(policy, "name", "policy"), "seed": int(seed)})
+    rec.start(0.0)
+    repeat = max(1, int(getattr(policy, "action_repeat", 1)))
+    total, fell, stop_reason, stop_k = 0.0, None, None, None
+    warnings0 = env.mujoco_warnings()
+    ctrl = None
+    for k in range(steps):
+        if k % repeat == 0:
+            ctrl = np.clip(np.asarray(policy(obs), dtype=float).reshape(-1), lo, hi)
+            if not np.all(np.isfinite(ctrl)):
+                stop_reason, stop_k = "nan", k
+                break
+        obs, reward, _, _, info = env.step(ctrl)
+        if env.mujoco_warnings() > warnings0:
+            stop_reason, stop_k = "mujoco_warning", k + 1
+            break
+        if not (np.all(np.isfinite(env.data.qpos)) and np.all(np.isfinite(env.data.qvel))):
+            stop_reason, stop_k = "nan", k + 1
+            break
+        total += reward
+        rec.step(ctrl)
+        if fell is None and info["fallen"]:
+            fell = k + 1
+            if stop_on_fall:
+                break
+    if stop_reason is None and fell is not None:
+        stop_reason, stop_k = "fallen", fell
+    stop = {"stopped": stop_reason is not None, "stop_reason": stop_reason,
+            "stop_time_s": None if stop_k is None else float(stop_k * env.dt)}
+    fell_s = None if fell is None else float(fell * env.dt)
+    traj = rec.trajectory(fell_at_s=fell_s, env_return=total, horizon_s=horizon,
+                          mujoco_warnings=env.mujoco_warnings() - warnings0, **stop)
+    return traj, {"env_return": total, "fell_at_s": fell_s, "steps": len(rec) - 1}

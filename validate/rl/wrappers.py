@@ -1,0 +1,140 @@
+"""The environments the RL agents see: the project's envs, reward untouched, plus two wrappers.
+
+``make_env(robot, ...)`` builds ``gymnasium.make(ENV_IDS[robot], sim_contact=..., ...)`` and wraps it:
+
+1. :class:`NormalizedAction` — the agent acts in ``[-1, 1]^nu``; the wrapper maps that affinely
+   onto each actuator's ``ctrlrange`` (``ctrl = mid + half · a``, clipped). The planar hopper's
+   two actuators differ by a factor 160 in range (±20 N m hip, −0.1…0.15 m leg set point), so a
+   common Gaussian exploration noise needs this. The env's reward is computed on the mapped
+   ``ctrl`` as always.
+2. :class:`ActionRepeat` (optional, ``action_repeat > 1``) — hold each action for ``k`` env
+   steps, rewards summed (the same return per simulated second). Off by default.
+3. :class:`RandomGoal` (optional, ``goal_range=(lo, hi)``) — each training episode's goal is
+   drawn uniformly per goal axis from ``[lo, hi]`` m and set through the env's own
+   ``reset(options={"goal": ...})``; the reward is the env's, for that goal. The observation
+   already carries the goal offset, so the policy is goal-conditioned; evaluation uses the
+   task's goal. (A task *distribution*, not a change of the reward: see ``hyperparams``.)
+
+Training episodes (``train=True``) run with ``terminate_when_fallen=False`` — this is a change of
+the *episode* definition, not of the reward. The env's reward is a pure cost
+(``−(x − x_goal)ᵀQ(x − x_goal)·dt − effort``, always ≤ 0): with termination on a fall, the
+return of an episode that ends after 0.2 s by falling beats any policy that stays up
+(measured: zero action falls after 1.4 s with return −17, random actions fall after 0.15 s
+with return −2.5), so "fall at once" is the optimum the agent would learn. With a fixed
+horizon (5 s, the registration's 500 steps, or ``max_episode_steps``) the return is exactly
+minus the report's running cost ∫(x − x_goal)ᵀQ(x − x_goal)dt plus the effort over that horizon,
+the planner's own objective without its terminal term. Evaluation rollouts (``train=False``)
+also run the full horizon and record when the robot fell (``validate.rl.rollout``).
+"""
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+
+import assets
+import envs
+from envs.contact_variants import SIM_CONTACTS
+
+
+def env_id(robot: str) -> str:
+    """Gymnasium id of ``robot`` (``planar_hopper`` → ``PlanarHopper-v0``); ValueError if unknown."""
+    if robot not in envs.ENV_IDS:
+        raise ValueError(f"unknown robot {robot!r}; allowed: {', '.join(assets.ROBOTS)}")
+    return envs.ENV_IDS[robot]
+
+
+class NormalizedAction(gym.ActionWrapper):
+    """Agent actions in ``[-1, 1]^nu`` (float32) ↦ controls in the env's ``ctrlrange`` box."""
+
+    def __init__(self, env: gym.Env):
+        super().__init__(env)
+        low = np.asarray(env.action_space.low, dtype=np.float64)
+        high = np.asarray(env.action_space.high, dtype=np.float64)
+        self._mid = (high + low) / 2.0
+        self._half = (high - low) / 2.0
+        self.action_space = gym.spaces.Box(-1.0, 1.0, shape=low.shape, dtype=np.float32)
+
+    def action(self, action):
+        a = np.clip(np.asarray(action, dtype=np.float64), -1.0, 1.0)
+        return self._mid + self._half * a
+
+    def reverse_action(self, ctrl):
+        """(nu,) control → (nu,) normalised action (inverse map, for fixed controllers)."""
+        return (np.asarray(ctrl, dtype=np.float64) - self._mid) / self._half
+
+
+class ActionRepeat(gym.Wrapper):
+    """Repeat each action ``k`` env steps; rewards summed, ``info`` of the last step."""
+
+    def __init__(self, env: gym.Env, k: int):
+        super().__init__(env)
+        if int(k) != k or k < 1:
+            raise ValueError(f"action_repeat must be a positive integer, got {k!r}")
+        self.k = int(k)
+
+    def step(self, action):
+        total = 0.0
+        for _ in range(self.k):
+            obs, reward, terminated, truncated, info = self.env.step(action)
+            total += reward
+            if terminated or truncated:
+                break
+        return obs, total, terminated, truncated, info
+
+
+class RandomGoal(gym.Wrapper):
+    """Draw each episode's goal uniformly from ``[lo, hi]`` per goal axis (the wrapper's own
+    seeded generator); passed to the env as ``reset(options={"goal": g})``."""
+
+    def __init__(self, env: gym.Env, goal_range, seed: int | None = None):
+        super().__init__(env)
+        lo, hi = (float(v) for v in goal_range)
+        task = env.unwrapped.task
+        task.check_goal([lo] * len(task.goal_dofs))
+        task.check_goal([hi] * len(task.goal_dofs))
+        if not lo <= hi:
+            raise ValueError(f"goal_range must be (low, high) with low <= high, got {goal_range!r}")
+        self.lo, self.hi, self.n = lo, hi, len(task.goal_dofs)
+        self._rng = np.random.default_rng(seed)
+
+    def reset(self, *, seed=None, options=None):
+        if seed is not None:
+            self._rng = np.random.default_rng(seed)
+        options = dict(options or {})
+        options.setdefault("goal", self._rng.uniform(self.lo, self.hi, size=self.n))
+        return self.env.reset(seed=seed, options=options)
+
+
+def make_env(robot: str, sim_contact: str = "mujoco", *, train: bool = True, goal=None,
+             max_episode_steps: int | None = None, action_repeat: int = 1,
+             normalize_action: bool = True, goal_range=None, **env_kwargs) -> gym.Env:
+    """The wrapped env of ``robot`` (see the module docstring).
+
+    Args:
+        robot: ``planar_hopper``, ``hopper3d`` or ``biped``.
+        sim_contact: one of ``envs.SIM_CONTACTS``.
+        train: training episode definition (no termination on a fall); False keeps the env's
+            own termination (the evaluator steps the unwrapped env itself anyway).
+        goal: goal base position (default: the task's).
+        max_episode_steps: episode length in env steps (default: the registration's 500).
+        action_repeat: hold each action this many env steps.
+        normalize_action: act in [-1, 1]^nu (default) instead of the ctrlrange.
+        goal_range: (lo, hi) m: draw each episode's goal from it (:class:`RandomGoal`).
+    """
+    if sim_contact not in SIM_CONTACTS:
+        raise ValueError(f"unknown sim_contact {sim_contact!r}; allowed: {', '.join(SIM_CONTACTS)}")
+    kwargs = dict(sim_contact=sim_contact, **env_kwargs)
+    if goal is not None:
+        kwargs["goal"] = goal
+    if train:
+        kwargs["terminate_when_fallen"] = False
+    if max_episode_steps is not None:
+        kwargs["max_episode_steps"] = int(max_episode_steps)
+    env = gym.make(env_id(robot), **kwargs)
+    if normalize_action:
+        env = NormalizedAction(env)
+    if goal_range is not None:
+        env = RandomGoal(env, goal_range)
+    if action_repeat != 1:
+        env = ActionRepeat(env, action_repeat)
+    return env
