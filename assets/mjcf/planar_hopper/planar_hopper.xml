@@ -58,7 +58,7 @@
       <geom name="torso" class="visual" type="box" size="0.15 0.08 0.06"/>
       <geom name="torso_collision" class="collision" type="box" size="0.15 0.08 0.06"/>
       <body name="leg">
-        <joint name="hip" class="actuated" type="hinge" axis="0 1 0" range="-1.2 1.2"/>
+        <joint name="hip" class="actuated" type="hinge" axis="0 1 0" limited="true" range="-1.2 1.2"/>
         <inertial pos="0 0 -0.15" mass="1" diaginertia="0.0075 0.0075 0.0005"/>
         <geom name="leg" class="visual" type="capsule" fromto="0 0 0 0 0 -0.3" size="0.03"/>
         <body name="shank" pos="0 0 -0.3">
