@@ -4,6 +4,7 @@
     python -m benchmarks.bench_planner contacts  [--repeats 3]   # every robot x contact, Hermite-Simpson
     python -m benchmarks.bench_planner random    [--tasks 20]    # seeded random tasks per robot
     python -m benchmarks.bench_planner scaling                   # N = 25, 50, 100, 200 per scheme
+    python -m benchmarks.bench_planner mx                        # textbook MX vs our SX, ratio
     python -m benchmarks.bench_planner all --json results/bench_planner.json
 
 Times are wall-clock of the solver (``solve_time_s``: IPOPT iterations, excluding the
@@ -124,6 +125,30 @@ def bench_random(n: int, robots, tol: float = 0.02) -> list[dict]:
     return rows
 
 
+def bench_mx_vs_sx(repeats: int) -> list[dict]:
+    """The same Hermite-Simpson soft hop built as a textbook MX graph of function calls
+    (no expansion) against ours (one inlined SX graph), as a ratio measured in this run."""
+    from trajopt.problem import Problem
+    from trajopt.solve import solve
+
+    times = {}
+    for symbolic in ("SX", "MX"):
+        runs = []
+        for _ in range(repeats):
+            t0 = time.perf_counter()
+            r = solve(Problem.for_task("planar_hopper", contact="soft"), scheme="hermite_simpson", symbolic=symbolic)
+            runs.append((r, time.perf_counter() - t0))
+        times[symbolic] = {"solve_time_s": statistics.median(r.solve_time_s for r, _ in runs),
+                           "wall_s": statistics.median(w for _, w in runs),
+                           "iterations": statistics.median(r.iterations for r, _ in runs),
+                           "success": f"{sum(r.success for r, _ in runs)}/{repeats}"}
+    row = {"SX": times["SX"], "MX": times["MX"],
+           "solve_ratio_MX_over_SX": times["MX"]["solve_time_s"] / times["SX"]["solve_time_s"],
+           "wall_ratio_MX_over_SX": times["MX"]["wall_s"] / times["SX"]["wall_s"]}
+    print(json.dumps(row), flush=True)
+    return [row]
+
+
 def bench_scaling() -> list[dict]:
     from trajopt.schemes import SCHEMES
 
@@ -152,7 +177,7 @@ def main(argv=None) -> int:
     import assets
 
     parser = argparse.ArgumentParser(prog="python -m benchmarks.bench_planner")
-    parser.add_argument("what", choices=["schemes", "contacts", "random", "scaling", "all"])
+    parser.add_argument("what", choices=["schemes", "contacts", "random", "scaling", "mx", "all"])
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--tasks", type=int, default=20)
     parser.add_argument("--robots", nargs="+", default=list(assets.ROBOTS))
@@ -165,6 +190,8 @@ def main(argv=None) -> int:
         out["contacts"] = bench_contacts(max(1, min(args.repeats, 3)))
     if args.what in ("random", "all"):
         out["random"] = bench_random(args.tasks, args.robots)
+    if args.what in ("mx", "all"):
+        out["mx_vs_sx"] = bench_mx_vs_sx(max(1, min(args.repeats, 3)))
     if args.what in ("scaling", "all"):
         out["scaling"] = bench_scaling()
     out["machine"]["load_avg_1min_end"] = os.getloadavg()[0]

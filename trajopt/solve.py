@@ -91,7 +91,7 @@ def _solver_options(solver: str, verbose: bool, max_iter: int, max_wall_time: fl
 def solve(problem: Problem, scheme: str = "hermite_simpson", solver: str = "ipopt",
           warm_start: Trajectory | None = None, verbose: bool = False,
           complementarity: str = "relaxed", eps_final: float = 1e-6, max_iter: int = 3000,
-          max_wall_time: float | None = None) -> SolveResult:
+          max_wall_time: float | None = None, symbolic: str = "SX") -> SolveResult:
     """Transcribe ``problem`` with ``scheme`` and solve it.
 
     Args:
@@ -99,13 +99,17 @@ def solve(problem: Problem, scheme: str = "hermite_simpson", solver: str = "ipop
         complementarity: ``relaxed`` (ε homotopy) or ``penalty`` (elastic mode).
         eps_final: last ε of the homotopy (hard contacts), scaled units (m, m/s).
         max_wall_time: IPOPT's wall-clock limit per stage, s (a stopped solve is a failure).
+        symbolic: ``SX`` (default) or ``MX`` without expansion (the textbook baseline that
+            ``benchmarks/bench_planner.py mx`` compares against).
     """
     sch = get_scheme(scheme)
     if solver not in SOLVERS:
         raise ValueError(f"unknown solver {solver!r}; allowed: {', '.join(SOLVERS)}")
     t_build = time.perf_counter()
-    tr = Transcription(problem, sch, complementarity=complementarity)
+    tr = Transcription(problem, sch, complementarity=complementarity, symbolic=symbolic)
     opts = _solver_options(solver, verbose, max_iter, max_wall_time)
+    if symbolic == "MX":
+        opts["expand"] = False
     plugin = {"ipopt": "ipopt", "sqp": "sqpmethod", "fatrop": "fatrop"}[solver]
     nlp_solver = ca.nlpsol("nlp", plugin, tr.nlp, opts)
 

@@ -53,11 +53,16 @@ class Transcription:
     """
 
     def __init__(self, problem: Problem, scheme: Scheme, complementarity: str = "relaxed",
-                 penalty_weight: float = 1e3):
+                 penalty_weight: float = 1e3, symbolic: str = "SX"):
         if complementarity not in COMPLEMENTARITY_MODES:
             raise ValueError(f"unknown complementarity mode {complementarity!r}; allowed: {', '.join(COMPLEMENTARITY_MODES)}")
         self.problem, self.scheme = problem, scheme
         self.mode = complementarity
+        if symbolic not in ("SX", "MX"):
+            raise ValueError(f"symbolic must be 'SX' or 'MX', got {symbolic!r}")
+        # SX (default): every point's dynamics inlined into one expression graph. MX: the
+        # textbook graph of calls to the point function (benchmark baseline only).
+        self.sym = ca.SX if symbolic == "SX" else ca.MX
         self.penalty_weight = penalty_weight
         r = problem.robot
         self.nx, self.nv, self.nu = r.nx, r.nv, r.nu
@@ -70,7 +75,7 @@ class Transcription:
         self._size = 0
         self._g, self._lbg, self._ubg = [], [], []
         self._g_kind = []
-        self.eps = ca.SX.sym("eps")
+        self.eps = self.sym.sym("eps")
         self._build()
 
     # ------------------------------------------------------------------ building blocks
@@ -92,7 +97,7 @@ class Transcription:
     def _var(self, name, n, lb, ub, scale=1.0) -> slice:
         """Append n decision variables y = value / scale; returns their index range."""
         scale = np.broadcast_to(np.asarray(scale, float), (n,)).copy()
-        sym = ca.SX.sym(name, n)
+        sym = self.sym.sym(name, n)
         self._w.append(sym)
         self._scale.append(scale)
         self._lbw.append(np.broadcast_to(np.asarray(lb, float), (n,)) / scale)
