@@ -122,3 +122,15 @@ def test_unsupported_elements_are_named(tmp_path, xml, word):
     path.write_text(xml)
     with pytest.raises(UnsupportedModelError, match=word):
         RobotModel(path)
+
+
+def test_local_rnea_equals_mass_matrix_times_a_plus_bias(robot):
+    """The NLP's residual uses the body-local RNEA; it must equal M(q) a + bias(q, v)."""
+    import casadi as ca
+    q, v, a = (ca.SX.sym(n, robot.nv) for n in "qva")
+    local = ca.Function("local", [q, v, a], [robot.tree.inverse_dynamics_local(q, v, a)])
+    rng = np.random.default_rng(7)
+    for _ in range(20):
+        qn, vn, an = rng.uniform(-1.5, 1.5, (3, robot.nv))
+        ref = np.asarray(robot.M(qn)) @ an + np.asarray(robot.bias(qn, vn)).ravel()
+        assert _rel(local(qn, vn, an), ref) < TOL

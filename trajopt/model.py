@@ -286,8 +286,9 @@ class RobotModel:
         self.com = ca.Function("com", [q], [com], ["q"], ["com"])
         self.forward_dynamics = ca.Function("forward_dynamics", [q, v, u, f_ext], [acc],
                                             ["q", "v", "u", "f_ext"], ["a"])
+        inverse = self.tree.inverse_dynamics_local(q, v, a)  # = M a + bias, by body-local RNEA
         self.inverse_residual = ca.Function("inverse_residual", [q, v, a, u, f_ext],
-                                            [M @ a + bias - passive - act_smooth - f_ext],
+                                            [inverse - passive - act_smooth - f_ext],
                                             ["q", "v", "a", "u", "f_ext"], ["residual"])
         kinetic = 0.5 * ca.dot(v, M @ v)
         self.energy = ca.Function("energy", [q, v], [kinetic + self.tree.potential_energy(q, kin)], ["q", "v"], ["E"])

@@ -61,6 +61,25 @@ def _cross_force(V, F):
     return ca.vertcat(ca.cross(w, F[:3]) + ca.cross(v, F[3:]), ca.cross(w, F[3:]))
 
 
+def _to_child(E, r, X):
+    """Motion vector X = (ω, v) from a frame to a child frame posed (E, r) in it."""
+    w, v = X[:3], X[3:]
+    return ca.vertcat(E.T @ w, E.T @ (v + ca.cross(w, r)))
+
+
+def _to_parent_force(E, r, F):
+    """Force vector F = (n, f) from a child frame posed (E, r) to its parent frame."""
+    n, f = E @ F[:3], E @ F[3:]
+    return ca.vertcat(n + ca.cross(r, f), f)
+
+
+def _inertia_times(mass: float, c, Ic, X):
+    """Spatial inertia (mass, COM c, rotational inertia Ic about the COM) times X = (ω, v_O)."""
+    w, v = X[:3], X[3:]
+    p = mass * (v + ca.cross(w, c))  # linear momentum
+    return ca.vertcat(Ic @ w + ca.cross(c, p), p)
+
+
 @dataclass
 class Kinematics:
     """Symbolic world poses of every body at configuration ``q``.
@@ -191,6 +210,15 @@ class RigidBodyTree:
 
     def bias(self, q, v, kin: Kinematics | None = None) -> ca.SX:
         """(nv,) C(q, v) v + g(q) by recursive Newton-Euler (MuJoCo's ``qfrc_bias``)."""
+        return self.inverse_dynamics(q, v, None, kin)
+
+    def inverse_dynamics(self, q, v, a=None, kin: Kinematics | None = None) -> ca.SX:
+        """(nv,) M(q) a + C(q, v) v + g(q) by recursive Newton-Euler, armature included.
+
+        With ``a = None`` this is the bias force. The NLP's dynamics residual uses this form:
+        one O(n) recursion instead of forming the dense M(q) and multiplying, which keeps
+        the residual's expression graph — and its Hessian — several times smaller.
+        """
         m = self.model
         kin = kin or self.kinematics(q)
         V = [ca.SX.zeros(6)] * self.nbody
@@ -202,6 +230,8 @@ class RigidBodyTree:
                 d = m.jnt_dofadr[j]
                 Vb = Vb + kin.S[d] * v[d]
                 Ab = Ab + _cross_motion(Vb, kin.S[d]) * v[d]  # Ṡ_d v_d, Ṡ_d = V ×m S_d
+                if a is not None:
+                    Ab = Ab + kin.S[d] * a[d]
             V[b], A[b] = Vb, Ab
             Ib = self._spatial_inertia(kin, b)
             force[b] = Ib @ Ab + _cross_force(Vb, Ib @ Vb)
@@ -209,7 +239,64 @@ class RigidBodyTree:
             par = self.parent[b]
             if par > 0:
                 force[par] = force[par] + force[b]
-        return ca.vertcat(*[ca.dot(kin.S[d], force[m.dof_bodyid[d]]) for d in range(self.nv)])
+        tau = [ca.dot(kin.S[d], force[m.dof_bodyid[d]]) for d in range(self.nv)]
+        if a is not None:
+            tau = [tau[d] + m.dof_armature[d] * a[d] for d in range(self.nv)]
+        return ca.vertcat(*tau)
+
+    def inverse_dynamics_local(self, q, v, a) -> ca.SX:
+        """(nv,) M(q) a + C(q, v) v + g(q) by Featherstone's RNEA in body-local frames.
+
+        Each joint gets its own frame F_j (after the joint), in which its motion subspace is
+        the constant S_j = (k, a × k) for a hinge of axis k through anchor a (MuJoCo's
+        ``jnt_axis``, ``jnt_pos``) and (0, k) for a slide; the only q-dependence is the
+        joint transform itself (rotation E = R(k, θ), translation a − E a; or k θ), and the
+        body inertias are numeric constants. The same quantity as ``inverse_dynamics``, but
+        an expression graph whose Hessian is several times smaller (the NLP's hot path).
+        """
+        m = self.model
+        g = ca.DM(-self.gravity)
+        V = [ca.SX.zeros(6)] + [None] * (self.nbody - 1)
+        A = [ca.vertcat(ca.SX.zeros(3), g)] + [None] * (self.nbody - 1)
+        chain = [None] * self.nbody  # per body: [(E, r, S, dof)] of its tree offset and joints
+        force = [None] * self.nbody
+        for b in range(1, self.nbody):
+            par = self.parent[b]
+            E0, r0 = ca.DM(self.body_rot[b]), ca.DM(m.body_pos[b])
+            Vb, Ab = _to_child(E0, r0, V[par]), _to_child(E0, r0, A[par])
+            links = [(E0, r0, None, None)]
+            for j in self.body_joints[b]:
+                d = m.jnt_dofadr[j]
+                k = ca.DM(m.jnt_axis[j])
+                dq = q[d] - m.qpos0[m.jnt_qposadr[j]]
+                if int(m.jnt_type[j]) == mujoco.mjtJoint.mjJNT_HINGE:
+                    anchor = ca.DM(m.jnt_pos[j])
+                    E = _rotation(m.jnt_axis[j], dq)
+                    r = anchor - E @ anchor
+                    S = ca.vertcat(k, ca.cross(anchor, k))
+                else:
+                    E, r = ca.DM.eye(3), k * dq
+                    S = ca.vertcat(ca.DM.zeros(3), k)
+                Vb = _to_child(E, r, Vb) + S * v[d]
+                Ab = _to_child(E, r, Ab) + S * a[d] + _cross_motion(Vb, S) * v[d]
+                links.append((E, r, S, d))
+            V[b], A[b], chain[b] = Vb, Ab, links
+            mass = float(m.body_mass[b])
+            c = ca.DM(m.body_ipos[b])
+            Ri = self.inertial_rot[b]
+            Ic = ca.DM(Ri @ np.diag(m.body_inertia[b]) @ Ri.T)
+            force[b] = _inertia_times(mass, c, Ic, Ab) + _cross_force(Vb, _inertia_times(mass, c, Ic, Vb))
+        tau = [None] * self.nv
+        for b in range(self.nbody - 1, 0, -1):
+            F = force[b]
+            for E, r, S, d in reversed(chain[b]):
+                if S is not None:
+                    tau[d] = ca.dot(S, F) + m.dof_armature[d] * a[d]
+                F = _to_parent_force(E, r, F)
+            par = self.parent[b]
+            if par > 0:
+                force[par] = force[par] + F
+        return ca.vertcat(*tau)
 
     def potential_energy(self, q, kin: Kinematics | None = None) -> ca.SX:
         """Gravitational potential energy −Σ m_b g·c_b, J (springs not included)."""
