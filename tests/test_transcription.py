@@ -177,3 +177,10 @@ def test_trajectory_round_trip_and_bad_files(soft_hop, tmp_path):
         Trajectory.load(tmp_path / "old.npz")
     with pytest.raises(TrajectoryError, match="does not exist"):
         Trajectory.load(tmp_path / "missing.npz")
+
+
+def test_same_problem_gives_bit_identical_plans(soft_hop):
+    """Determinism: the same command twice produces the same plan, bit for bit."""
+    again = solve(Problem.for_task("planar_hopper", contact="soft"), scheme="hermite_simpson").trajectory
+    for key in ("t", "q", "v", "a", "u", "contact_force", "qfrc_external", "u_mid"):
+        assert np.array_equal(getattr(again, key), getattr(soft_hop.trajectory, key)), key
