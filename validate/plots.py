@@ -91,8 +91,7 @@ def plot_heatmap(rows: list[dict], path, robot: str, metric: str = "final_goal_e
         return
     fig, axes = plt.subplots(1, len(ctrls), figsize=(3.2 + 1.1 * len(sims) * len(ctrls), 1.2 + 0.45 * len(plans)),
                              squeeze=False)
-    cmap = plt.get_cmap("viridis_r").copy()
-    cmap.set_bad("0.85")
+    cmap = plt.get_cmap("viridis_r").with_extremes(bad="0.85")
     vmax = 1.0
     for a, ctrl in zip(axes[0], ctrls):
         Z = np.full((len(plans), len(sims)), np.nan)

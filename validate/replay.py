@@ -162,3 +162,37 @@ def replay(plan: Trajectory, controller: str = "open_loop", sim_contact: str = "
                 "steps": len(sim.t) - 1, "sim_time_s": sim.duration, "wall_time_s": sim_s,
                 "prepare_time_s": prepare_s, "real_time_factor": (sim.duration / sim_s) if sim_s > 0 else None})
     return ReplayResult(sim_trajectory=sim, metrics=out, info={"controller": ctrl.describe()})
+
+
+def interval_defects(plan: Trajectory, sim_contact: str = "mujoco", env=None) -> dict:
+    """One-interval shooting error of the plan in a simulator variant (no feedback, no
+    accumulation): for every plan interval k the simulation restarts *at the plan's node* x_k,
+    applies the planned control over the interval (steps of dt) and is compared with the plan at
+    the interval's end. This separates the model mismatch of one interval from the open-loop
+    instability that amplifies it over a full replay.
+
+    Returns ``interval_base_defect_rms_m``, ``interval_base_defect_max_m`` (base position, m) and
+    ``interval_state_defect_rms`` (‖Δ(q, v)‖, mixed units), RMS/max over the intervals.
+    """
+    robot = check_plan(plan)
+    if env is None:
+        env = make_env(robot, sim_contact, goal=plan.meta.get("goal"))
+    base = M.kinematics(robot).base_dofs
+    lo, hi = env.model.actuator_ctrlrange.T.copy()
+    dt = env.dt
+    eb, ex = [], []
+    for k in range(plan.N - 1):
+        n = max(1, int(round((plan.t[k + 1] - plan.t[k]) / dt)))
+        ts = plan.t[k] + np.arange(n) * dt
+        _, _, us = plan.sample(ts)
+        env.reset(seed=0)
+        env.set_state(plan.q[k], plan.v[k])
+        for j in range(n):
+            env.step(np.clip(us[j], lo, hi))
+        qe, ve, _ = plan.sample(plan.t[k] + n * dt)
+        eb.append(float(np.linalg.norm(env.data.qpos[base] - qe[0, base])))
+        ex.append(float(np.linalg.norm(np.concatenate((env.data.qpos - qe[0], env.data.qvel - ve[0])))))
+    eb, ex = np.array(eb), np.array(ex)
+    return {"interval_base_defect_rms_m": float(np.sqrt(np.mean(eb**2))),
+            "interval_base_defect_max_m": float(eb.max()),
+            "interval_state_defect_rms": float(np.sqrt(np.mean(ex**2)))}

@@ -261,8 +261,18 @@ class Linearizer:
             dx = np.zeros(self.nx)
             dx[i] = e
             A[:, i] = (self._step(x + dx, u, warm) - self._step(x - dx, u, warm)) / (2 * e)
+        lo, hi = self.m.actuator_ctrlrange.T
+        limited = self.m.actuator_ctrllimited.astype(bool)
         for j in range(self.nu):
             du = np.zeros(self.nu)
             du[j] = e
-            B[:, j] = (self._step(x, u + du, warm) - self._step(x, u - du, warm)) / (2 * e)
+            # as mjd_transitionFD: one-sided at a control limit (MuJoCo clamps ctrl there)
+            up = not (limited[j] and u[j] + e > hi[j])
+            down = not (limited[j] and u[j] - e < lo[j])
+            if up and down:
+                B[:, j] = (self._step(x, u + du, warm) - self._step(x, u - du, warm)) / (2 * e)
+            elif up:
+                B[:, j] = (self._step(x, u + du, warm) - self._step(x, u, warm)) / e
+            else:
+                B[:, j] = (self._step(x, u, warm) - self._step(x, u - du, warm)) / e
         return A, B

@@ -13,7 +13,8 @@ variant × controller (``validate.replay.replay``; TVLQR gains cached per plan a
 Outputs, each written atomically, under ``<out>/<robot>/``:
 
 * ``study.csv`` — one row per replay (and per failed solve), all metrics;
-* ``study.md`` — the markdown tables (per plan: controller × variant);
+* ``study.md`` — the markdown tables (per plan: controller × variant, and the one-interval
+  shooting error of each plan in each variant, :func:`validate.replay.interval_defects`);
 * ``heatmap_final_goal_error.png`` — final goal error over plan model × sim variant per controller;
 * ``cells/<contact>_<scheme>__<variant>.png`` — planned vs simulated base path and contact
   forces, all controllers of that cell overlaid.
@@ -43,7 +44,8 @@ CSV_FIELDS = ["robot", "plan_id", "plan_contact", "plan_scheme", "status", "solv
               "final_goal_error_m", "base_rmse_m", "state_rmse", "time_to_divergence_s", "max_penetration_m",
               "foot_slip_m", "mujoco_warnings", "stopped", "stop_reason", "t_end_s", "standing",
               "touchdown_error_s", "n_touchdowns_sim", "n_touchdowns_plan", "flight_com_drift_m",
-              "plan_flight_com_drift_m", "prepare_time_s", "wall_time_s", "real_time_factor", "plan_file", "error"]
+              "plan_flight_com_drift_m", "interval_base_defect_rms_m", "interval_base_defect_max_m",
+              "interval_state_defect_rms", "prepare_time_s", "wall_time_s", "real_time_factor", "plan_file", "error"]
 
 
 def plan_path(folder: Path, robot: str, contact: str, scheme: str) -> Path:
@@ -104,7 +106,7 @@ def run_robot(robot: str, out: Path, contacts=None, schemes=None, sim_contacts=N
               plots: bool = True, timeout: float = SOLVE_TIMEOUT_S, log=print) -> list[dict]:
     """Run the study for one robot; returns the rows (also written under ``out/robot``)."""
     from validate.plots import plot_cell, plot_heatmap
-    from validate.replay import replay
+    from validate.replay import interval_defects, replay
     from validate.sim import make_env
 
     contacts = list(contacts or CONTACT_MODELS)
@@ -133,10 +135,12 @@ def run_robot(robot: str, out: Path, contacts=None, schemes=None, sim_contacts=N
             log(f"{sinfo['solve_status']}, {plan.N} nodes")
             for variant in sim_contacts:
                 sims = {}
+                env = env_cache.get(variant)
+                if env is None:
+                    env = env_cache[variant] = make_env(robot, variant, goal=plan.meta.get("goal"))
+                env.reset(seed=0, options={"goal": plan.meta.get("goal")})
+                defects = interval_defects(plan, variant, env=env)
                 for ctrl in controllers:
-                    env = env_cache.get(variant)
-                    if env is None:
-                        env = env_cache[variant] = make_env(robot, variant, goal=plan.meta.get("goal"))
                     try:
                         env.reset(seed=0, options={"goal": plan.meta.get("goal")})
                         res = replay(plan, ctrl, variant, env=env, plan_name=sinfo.get("plan_file"))
@@ -146,7 +150,7 @@ def run_robot(robot: str, out: Path, contacts=None, schemes=None, sim_contacts=N
                         log(f"    {variant:16s} {ctrl:9s} replay error: {exc}")
                         continue
                     m = res.metrics
-                    rows.append(_row_from_metrics(base, m))
+                    rows.append({**_row_from_metrics(base, m), **defects})
                     sims[ctrl] = res.sim_trajectory
                     log(f"    {variant:16s} {ctrl:9s} goal err {m['final_goal_error_m']:.3f} m  base RMSE "
                         f"{m['base_rmse_m']:.3f} m  t_div {_fmt(m['time_to_divergence_s'])}  "
@@ -200,6 +204,11 @@ def markdown(robot: str, rows: list[dict]) -> str:
                 cells.append(f"{_fmt(r['final_goal_error_m'])} / {_fmt(r['base_rmse_m'])} / "
                              f"{_fmt(r['time_to_divergence_s'], '{:.2f}')}{mark}")
             lines.append(f"| {c} | " + " | ".join(cells) + " |")
+        dcells = []
+        for sname in sims:
+            r = next((r for r in mine if r.get("sim_contact") == sname and r.get("interval_base_defect_rms_m") is not None), None)
+            dcells.append("—" if r is None else f"{1e3 * r['interval_base_defect_rms_m']:.2f} mm")
+        lines.append("| one-interval base defect (RMS) | " + " | ".join(dcells) + " |")
         lines.append("")
     lines += ["## all replays", "",
               "| plan | controller | sim | success | goal err m | base RMSE m | state RMSE | t_div s | stop | "

@@ -1,0 +1,306 @@
+"""Validation: replay plans in MuJoCo (real simulation, no mocks), metrics, controllers, CLI.
+
+Plans are solved once per session (soft contact, Hermite-Simpson): the task default (60 nodes)
+and a fine one (180 nodes, h = 11 ms) whose transcription error is small enough for the
+matched-model test. Bounds asserted here are the ones measured (see the module's constants).
+"""
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import envs
+from trajopt.trajectory import Trajectory
+from validate import metrics as M
+from validate.controllers import CONTROLLERS, get_controller
+from validate.replay import ReplayError, interval_defects, replay
+from validate.sim import Linearizer, Recorder, make_env
+
+FINE_NODES = 180
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _solve(nodes=None):
+    from trajopt.problem import Problem
+    from trajopt.solve import solve
+
+    problem = Problem.for_task("planar_hopper", contact="soft", nodes=nodes)
+    res = solve(problem, scheme="hermite_simpson")
+    assert res.success, res.status
+    return res.trajectory
+
+
+@pytest.fixture(scope="session")
+def plan_default():
+    """The task's default soft Hermite-Simpson plan (60 nodes, h = 34 ms)."""
+    from assets.tasks import get_task
+
+    return _solve(get_task("planar_hopper").nodes)
+
+
+@pytest.fixture(scope="session")
+def plan_fine():
+    """The same task with 180 nodes (h = 11 ms)."""
+    return _solve(FINE_NODES)
+
+
+@pytest.fixture(scope="session")
+def plan_file(tmp_path_factory, plan_default):
+    path = tmp_path_factory.mktemp("plans") / "planar_hopper_soft_hermite_simpson.npz"
+    plan_default.save(path)
+    return path
+
+
+def _record(variant, steps=400, seed=0):
+    """A MuJoCo run of the planar hopper with smooth pseudo-random controls, recorded."""
+    env = make_env("planar_hopper", variant)
+    q0, v0 = env.task.initial_state(0.05)
+    env.set_state(q0, v0)
+    rng = np.random.default_rng(seed)
+    lo, hi = env.model.actuator_ctrlrange.T
+    phase = rng.uniform(0, 2 * np.pi, size=(3, env.model.nu))
+    rec = Recorder(env)
+    rec.start()
+    for k in range(steps):
+        t = k * env.dt
+        s = sum(np.sin(2 * np.pi * f * t + phase[i]) for i, f in enumerate((1.3, 2.9, 5.1))) / 3
+        u = lo + (hi - lo) * (0.5 + 0.1 * s)
+        env.step(u)
+        rec.step(u)
+    return rec.trajectory(controller="recorded")
+
+
+# ----------------------------------------------------------------------------- exactness
+@pytest.mark.parametrize("variant", ["mujoco", "smooth"])
+def test_replaying_a_recorded_mujoco_trajectory_is_exact(tmp_path, variant):
+    rec = _record(variant)
+    path = tmp_path / "rec.npz"
+    rec.save(path)
+    loaded = Trajectory.load(path)
+    res = replay(loaded, "open_loop", variant)
+    sim = res.sim_trajectory
+    assert sim.q.shape == rec.q.shape
+    assert np.max(np.abs(sim.q - rec.q)) <= 1e-9
+    assert np.max(np.abs(sim.v - rec.v)) <= 1e-9
+    assert res.metrics["base_rmse_m"] <= 1e-9 and res.metrics["state_rmse"] <= 1e-9
+    assert res.metrics["time_to_divergence_s"] is None and res.metrics["mujoco_warnings"] == 0
+
+
+def test_own_finite_difference_equals_mjd_transitionFD(plan_default):
+    env = make_env("planar_hopper", "mujoco")
+    for k in (0, 15, 30, 59):  # flight, landing, stance
+        x = np.concatenate((plan_default.q[k], plan_default.v[k]))
+        A1, B1 = Linearizer(env)(x, plan_default.u[k])
+        A2, B2 = Linearizer(env, force_own_fd=True)(x, plan_default.u[k])
+        assert np.max(np.abs(A1 - A2)) <= 1e-6 * max(1.0, np.max(np.abs(A1)))
+        assert np.max(np.abs(B1 - B2)) <= 1e-6 * max(1.0, np.max(np.abs(B1)))
+
+
+# ----------------------------------------------------------------------------- matched case
+def test_matched_case_one_interval_defect_is_smallest(plan_default, plan_fine):
+    """The soft plan restarted at each node under ``smooth`` (its own contact law) misses the
+    next node by far less than under MuJoCo's contact: measured 0.86 vs 2.34 mm (60 nodes) and
+    0.30 vs 0.43 mm (180 nodes) RMS base position."""
+    for plan, ratio in ((plan_default, 0.6), (plan_fine, 0.9)):
+        d_smooth = interval_defects(plan, "smooth")["interval_base_defect_rms_m"]
+        d_mujoco = interval_defects(plan, "mujoco")["interval_base_defect_rms_m"]
+        assert d_smooth < ratio * d_mujoco, (plan.N, d_smooth, d_mujoco)
+    assert interval_defects(plan_fine, "smooth")["interval_base_defect_rms_m"] < 1e-3
+
+
+def test_matched_case_open_loop_diverges_later_and_tvlqr_reaches_the_goal(plan_fine):
+    """Open loop the hopper diverges under every model (it balances on a point foot), but under
+    ``smooth`` later than under ``mujoco`` (measured 0.96 s vs 0.63–0.69 s on two 180-node
+    plans); with TVLQR the matched case ends within 5 cm of the goal without diverging (measured
+    4 mm / 29 mm final error, 10 mm / 50 mm base RMSE on the same two plans: the plan's
+    node-to-node control chatter while balancing makes the second one swing its torso)."""
+    ol_smooth = replay(plan_fine, "open_loop", "smooth").metrics
+    ol_mujoco = replay(plan_fine, "open_loop", "mujoco").metrics
+    assert ol_smooth["time_to_divergence_s"] > ol_mujoco["time_to_divergence_s"] + 0.1
+    tv = replay(plan_fine, "tvlqr", "smooth").metrics
+    assert tv["final_goal_error_m"] < 0.05 and tv["base_rmse_m"] < 0.06
+    assert tv["time_to_divergence_s"] is None and tv["mujoco_warnings"] == 0
+
+
+def test_default_plan_is_not_trackable_even_matched(plan_default):
+    """The honest gap: the 60-node plan's transcription error is so large (its one-interval state
+    defect is ~1 in every variant) that even the matched model diverges, with TVLQR too."""
+    tv = replay(plan_default, "tvlqr", "smooth").metrics
+    assert not tv["success"] and tv["time_to_divergence_s"] is not None
+
+
+# ----------------------------------------------------------------------------- TVLQR
+@pytest.mark.parametrize("variant", ["mujoco", "smooth"])
+def test_tvlqr_stabilises_a_feasible_reference_through_contact(variant):
+    """On a trajectory the simulator itself produced (through landing and stance), started with
+    a 2 cm / 0.03 rad error, TVLQR brings the base back (open loop keeps or grows the error)."""
+    ref = _record(variant, steps=350)
+    env = make_env("planar_hopper", variant)
+    n = ref.N - 1
+    X = np.concatenate((ref.q, ref.v), axis=1)
+    lo, hi = env.model.actuator_ctrlrange.T
+    finals = {}
+    for name in ("open_loop", "tvlqr"):
+        ctrl = get_controller(name)
+        ctrl.prepare(ref, env, ref.t[:n], X[:n], ref.u[:n])
+        env.reset(seed=0)
+        env.set_state(ref.q[0] + np.r_[0.02, 0, 0.03, 0, 0], ref.v[0])
+        for k in range(n):
+            env.step(np.clip(ctrl.control(k, np.concatenate((env.data.qpos, env.data.qvel))), lo, hi))
+        finals[name] = float(np.linalg.norm(env.data.qpos[:2] - ref.q[-1, :2]))
+    assert finals["tvlqr"] < 0.01 and finals["tvlqr"] < 0.5 * finals["open_loop"], finals
+
+
+def test_tvlqr_against_open_loop_on_the_fine_plan(plan_fine):
+    """Measured on two 180-node soft plans: TVLQR reaches the goal only in the matched model;
+    under ``mujoco`` and ``mujoco_soft`` it postpones the divergence (mujoco 0.92 / 1.44 s vs
+    0.69 / 0.63 s open loop; soft 1.57 / 1.11 s vs 0.70 / 0.67 s) but does not reach the goal (final
+    errors 0.19–0.38 m): the 5 cm bar under ``mujoco`` is not reached. Under ``mujoco_stiff`` and
+    ``spring_damper`` it is not reliably better than open loop (not asserted)."""
+    for variant in ("mujoco", "mujoco_soft"):
+        ol = replay(plan_fine, "open_loop", variant).metrics
+        tv = replay(plan_fine, "tvlqr", variant).metrics
+        assert tv["time_to_divergence_s"] is not None and ol["time_to_divergence_s"] is not None
+        assert tv["time_to_divergence_s"] > ol["time_to_divergence_s"], variant
+        assert tv["mujoco_warnings"] == 0
+
+
+def test_tvlqr_gains_are_cached_per_plan_and_variant(plan_default):
+    r1 = replay(plan_default, "tvlqr", "mujoco_elliptic")
+    r2 = replay(plan_default, "tvlqr", "mujoco_elliptic")
+    c1, c2 = r1.sim_trajectory.meta["controller_info"], r2.sim_trajectory.meta["controller_info"]
+    assert c2["cached"] and c2["linearization_time_s"] == c1["linearization_time_s"]
+    assert np.array_equal(r1.sim_trajectory.q, r2.sim_trajectory.q)
+
+
+def test_pd_controller_gains_in_control_units(plan_default):
+    env = make_env("planar_hopper", "mujoco")
+    pd = get_controller("pd")
+    t = np.arange(10) * env.dt
+    q, v, u = plan_default.sample(t)
+    pd.prepare(plan_default, env, t, np.concatenate((q, v), 1), u)
+    info = pd.describe()
+    # the series-spring position actuator gets a motor-position gain: force gain / k_l
+    assert 0 < info["kp_per_control_unit"]["leg"] < 1.0 < info["kp_per_control_unit"]["hip"]
+    res = replay(plan_default, "pd", "mujoco")
+    assert res.metrics["controller"] == "pd" and np.all(np.isfinite(res.sim_trajectory.q))
+
+
+# ----------------------------------------------------------------------------- divergence, metrics
+def test_divergence_is_reported_not_raised(plan_default):
+    res = replay(plan_default, "open_loop", "mujoco")
+    m = res.metrics
+    assert m["stopped"] and m["stop_reason"] in ("fallen", "base_error")
+    assert m["time_to_divergence_s"] == pytest.approx(m["t_end_s"])
+    assert res.sim_trajectory.t[-1] == pytest.approx(m["t_end_s"])
+    assert m["t_end_s"] < plan_default.duration
+    # a blown-up state: MuJoCo warns (and resets), the replay stops there without raising
+    bad = Trajectory(t=plan_default.t, q=plan_default.q, v=plan_default.v * 0 + 1e12, a=plan_default.a,
+                     u=plan_default.u, contact_force=plan_default.contact_force,
+                     qfrc_external=plan_default.qfrc_external, meta=dict(plan_default.meta))
+    m = replay(bad, "open_loop", "mujoco").metrics
+    assert m["stopped"] and m["stop_reason"] in ("mujoco_warning", "nan", "fallen", "base_error")
+    assert m["t_end_s"] < 0.1
+
+
+def test_rollout_metrics_without_plan_and_keys():
+    rec = _record("mujoco", steps=300)
+    m = M.rollout_metrics(rec, "planar_hopper", None, plan=None)
+    for k in ("base_rmse_m", "state_rmse", "touchdowns_plan_s", "touchdown_error_s", "plan_flight_com_drift_m"):
+        assert m[k] is None
+    for k in ("final_goal_error_m", "max_penetration_m", "foot_slip_m", "success", "mujoco_warnings",
+              "touchdowns_sim_s", "flight_com_drift_m"):
+        assert k in m
+    # MuJoCo conserves momentum in flight: the recorded run starts airborne (5 cm)
+    assert m["flight_com_drift_m"] is not None and m["flight_com_drift_m"] < 1e-3
+    assert m["touchdowns_sim_s"] and m["max_penetration_m"] < 0.05
+
+
+def test_replay_json_keys_are_the_design_contract(plan_file):
+    proc = subprocess.run([sys.executable, "-m", "validate", "replay", str(plan_file), "--controller", "pd",
+                           "--sim-contact", "mujoco_soft", "--json"], capture_output=True, text=True, cwd=ROOT)
+    assert proc.returncode == 0, proc.stderr
+    out = json.loads(proc.stdout.strip().splitlines()[-1])
+    for k in M.JSON_KEYS:
+        assert k in out
+    assert list(out)[:len(M.JSON_KEYS)] == list(M.JSON_KEYS)
+    assert out["controller"] == "pd" and out["sim_contact"] == "mujoco_soft"
+
+
+def test_replay_plot_and_video(tmp_path, plan_file):
+    png, mp4 = tmp_path / "r.png", tmp_path / "r.mp4"
+    proc = subprocess.run([sys.executable, "-m", "validate", "replay", str(plan_file), "--plot", str(png),
+                           "--video", str(mp4), "--json"], capture_output=True, text=True, cwd=ROOT)
+    assert proc.returncode == 0, proc.stderr
+    assert png.stat().st_size > 10_000 and mp4.stat().st_size > 5_000
+    assert not list(tmp_path.glob(".tmp-*"))
+
+
+# ----------------------------------------------------------------------------- bad input
+def _bad(args, cwd):
+    proc = subprocess.run([sys.executable, "-m", "validate", *args], capture_output=True, text=True, cwd=cwd)
+    assert proc.returncode == 2, (args, proc.returncode, proc.stdout, proc.stderr)
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in proc.stderr, proc.stderr
+    return lines[0]
+
+
+def test_bad_input_exits_2_with_one_line(tmp_path, plan_file, plan_default):
+    corrupt = tmp_path / "corrupt.npz"
+    corrupt.write_bytes(plan_file.read_bytes()[:500])
+    # a "planar hopper" plan carrying the biped's arrays (7 joints, 4 actuators, 2 feet)
+    n = plan_default.N
+    alien = Trajectory(t=plan_default.t, q=np.zeros((n, 7)), v=np.zeros((n, 7)), a=np.zeros((n, 7)),
+                       u=np.zeros((n, 4)), contact_force=np.zeros((n, 2, 3)), qfrc_external=np.zeros((n, 7)),
+                       meta=dict(plan_default.meta))
+    alien_path = alien.save(tmp_path / "alien.npz")
+    cases = [
+        ([str(plan_file), "--controller", "mpc"], "mpc"),
+        ([str(plan_file), "--sim-contact", "rubber"], "rubber"),
+        ([str(tmp_path / "missing.npz")], "does not exist"),
+        ([str(corrupt)], "corrupt"),
+        ([str(plan_file), "--robot", "biped"], "biped"),
+        ([str(alien_path)], "do not match"),
+        ([str(plan_file), "--plot", str(tmp_path / "no" / "such" / "dir.png")], "does not exist"),
+        ([str(plan_file), "--video", str(tmp_path / "v.gif")], ".mp4"),
+    ]
+    for args, word in cases:
+        assert word in _bad(["replay", *args], tmp_path)
+    assert "robot" in _bad(["study", "--robot", "quadruped"], tmp_path)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["alien.npz", "corrupt.npz"]
+
+
+def test_replay_api_rejects_unknown_names(plan_default):
+    with pytest.raises(ReplayError, match="allowed"):
+        replay(plan_default, "mpc")
+    with pytest.raises(ReplayError, match="allowed"):
+        replay(plan_default, "open_loop", "rubber")
+    assert set(CONTROLLERS) == {"open_loop", "pd", "tvlqr"}
+
+
+# ----------------------------------------------------------------------------- study
+def test_study_quick_with_cached_plan_and_a_failed_solve(tmp_path, plan_default):
+    from validate.study import plan_path, run_robot
+
+    folder = tmp_path / "planar_hopper" / "plans"
+    folder.mkdir(parents=True)
+    plan_default.save(plan_path(folder, "planar_hopper", "soft", "hermite_simpson"))
+    rows = run_robot("planar_hopper", tmp_path, contacts=["soft", "hard_noslip"], schemes=["hermite_simpson"],
+                     sim_contacts=["mujoco", "smooth"], controllers=["open_loop", "tvlqr"],
+                     timeout=0.5, log=lambda *a, **k: None)
+    ok = [r for r in rows if r["status"] == "ok"]
+    failed = [r for r in rows if r["status"] == "solve_failed"]
+    assert len(ok) == 4 and len(failed) == 1 and "timeout" in failed[0]["solve_status"]
+    out = tmp_path / "planar_hopper"
+    for name in ("study.csv", "study.md", "study.json", "heatmap_final_goal_error.png",
+                 "cells/soft_hermite_simpson__mujoco.png", "cells/soft_hermite_simpson__smooth.png"):
+        assert (out / name).is_file(), name
+    md = (out / "study.md").read_text()
+    assert "solve failed" in md and "one-interval base defect" in md
+    assert not list(out.rglob(".tmp-*"))
+    assert set(envs.SIM_CONTACTS) >= {"mujoco", "smooth"}
