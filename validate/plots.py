@@ -95,15 +95,19 @@ def plot_heatmap(rows: list[dict], path, robot: str, metric: str = "final_goal_e
     vmax = 1.0
     for a, ctrl in zip(axes[0], ctrls):
         Z = np.full((len(plans), len(sims)), np.nan)
+        stopped = np.zeros(Z.shape, dtype=bool)
         for r in rows:
             if r.get("controller") == ctrl and r.get("status") == "ok":
                 v = r.get(metric)
                 if v is not None and math.isfinite(float(v)):
-                    Z[plans.index(r["plan_id"]), sims.index(r["sim_contact"])] = float(v)
+                    i, j = plans.index(r["plan_id"]), sims.index(r["sim_contact"])
+                    Z[i, j] = float(v)
+                    stopped[i, j] = bool(r.get("stopped"))
         im = a.imshow(np.ma.masked_invalid(Z), cmap=cmap, vmin=0.0, vmax=vmax, aspect="auto")
         for i in range(len(plans)):
             for j in range(len(sims)):
                 txt = "—" if np.isnan(Z[i, j]) else (f"{Z[i, j]:.2f}" if Z[i, j] < 10 else ">10")
+                txt += "*" if stopped[i, j] else ""
                 a.text(j, i, txt, ha="center", va="center", fontsize=7,
                        color="white" if not np.isnan(Z[i, j]) and Z[i, j] > 0.6 * vmax else "black")
         a.set_xticks(range(len(sims)))
@@ -112,6 +116,7 @@ def plot_heatmap(rows: list[dict], path, robot: str, metric: str = "final_goal_e
         a.set_yticklabels(plans if a is axes[0][0] else [""] * len(plans), fontsize=8)
         a.set_title(ctrl, fontsize=10)
     fig.colorbar(im, ax=axes[0].tolist(), shrink=0.9, label=f"{metric} (clipped at {vmax:g})")
-    fig.suptitle(f"{robot}: {metric}, plan model × simulator model (— = solve failed)", fontsize=10)
+    fig.suptitle(f"{robot}: {metric}, plan model × simulator model (— = solve failed, * = run stopped at "
+                 f"divergence: the error is where it stopped)", fontsize=10)
     save_figure(fig, path)
     plt.close(fig)

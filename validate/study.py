@@ -48,26 +48,28 @@ CSV_FIELDS = ["robot", "plan_id", "plan_contact", "plan_scheme", "status", "solv
               "interval_state_defect_rms", "prepare_time_s", "wall_time_s", "real_time_factor", "plan_file", "error"]
 
 
-def plan_path(folder: Path, robot: str, contact: str, scheme: str) -> Path:
-    return folder / f"{robot}_{contact}_{scheme}.npz"
+def plan_path(folder: Path, robot: str, contact: str, scheme: str, nodes: int | None = None) -> Path:
+    return folder / (f"{robot}_{contact}_{scheme}" + ("" if nodes is None else f"_n{nodes}") + ".npz")
 
 
 def get_plan(folder: Path, robot: str, contact: str, scheme: str, timeout: float = SOLVE_TIMEOUT_S,
-             log=print) -> tuple[Trajectory | None, dict]:
-    """(plan or None, solve info) for one cell: load the cached file or solve it."""
-    path = plan_path(folder, robot, contact, scheme)
+             log=print, nodes: int | None = None) -> tuple[Trajectory | None, dict]:
+    """(plan or None, solve info) for one cell: load the cached file or solve it (``nodes``:
+    trajopt's ``--nodes``, default the task's)."""
+    path = plan_path(folder, robot, contact, scheme, nodes)
     if path.is_file():
         try:
             plan = Trajectory.load(path)
             m = plan.meta
-            if (m.get("robot"), m.get("contact"), m.get("scheme")) == (robot, contact, scheme) and m.get("success", True):
+            if (m.get("robot"), m.get("contact"), m.get("scheme")) == (robot, contact, scheme) and m.get("success", True) \
+                    and (nodes is None or m.get("nodes") == nodes):
                 return plan, {"solve_status": f"loaded ({m.get('status', '?')})",
                               "solve_time_s": m.get("solve_time_s"), "plan_file": str(path)}
         except TrajectoryError as exc:
             log(f"  {path.name}: {exc}; solving again")
     folder.mkdir(parents=True, exist_ok=True)
     cmd = [sys.executable, "-m", "trajopt", "solve", "--robot", robot, "--contact", contact,
-           "--scheme", scheme, "--out", str(path), "--json"]
+           "--scheme", scheme, "--out", str(path), "--json"] + ([] if nodes is None else ["--nodes", str(nodes)])
     t0 = time.perf_counter()
     try:
         proc = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout)
