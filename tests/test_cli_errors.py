@@ -67,6 +67,7 @@ CASES = {
     "foreign warm start": (SOLVE + ["--warm-start", "foreign.npz"], "not a trajectory file"),
     "stale warm start": (SOLVE + ["--warm-start", "stale.npz"], "different MJCF"),
     "warm start of another robot": (SOLVE + ["--warm-start", "biped.npz"], "is for robot 'biped'"),
+    "fatrop on an implicit transcription": (SOLVE + ["--solver", "fatrop"], "does not apply"),
     "no command": ([], "a command is required"),
     "unknown command": (["fly"], "invalid choice"),
     "reproduce into a file": (["reproduce", "--out", "a_file"], "not a folder"),

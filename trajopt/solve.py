@@ -16,10 +16,14 @@ import numpy as np
 
 from trajopt.problem import Problem
 from trajopt.schemes import get_scheme
-from trajopt.trajectory import Trajectory
+from trajopt.trajectory import Trajectory, TrajectoryError
 from trajopt.transcription import Transcription
 
 SOLVERS = ("ipopt", "sqp", "fatrop")
+#: measured with CasADi 3.8.2: fatrop's structure detection ('auto', with the 'equality'
+#: option) rejects our stage layout ("specified structure of A does not correspond to what the
+#: interface can handle"); kept in the list so that the refusal is explicit, not silent
+FATROP_APPLIES = False
 #: complementarity relaxation schedule (scaled units, see trajopt.contact.base)
 EPS_SCHEDULE = (1e-2, 1e-3, 1e-4, 1e-5, 1e-6)
 #: IPOPT restarted at a previous primal-dual solution (homotopy stages after the first)
@@ -82,7 +86,7 @@ def _solver_options(solver: str, verbose: bool, max_iter: int, max_wall_time: fl
             "tol_du": 1e-6,
             "error_on_fail": False,
         }
-    if solver == "fatrop":
+    if solver == "fatrop":  # 'equality' (which rows of g are equalities) is added by solve()
         return {"expand": True, "print_time": False, "structure_detection": "auto",
                 "fatrop.print_level": 10 if verbose else 0, "fatrop.max_iter": max_iter}
     raise ValueError(f"unknown solver {solver!r}; allowed: {', '.join(SOLVERS)}")
@@ -105,11 +109,17 @@ def solve(problem: Problem, scheme: str = "hermite_simpson", solver: str = "ipop
     sch = get_scheme(scheme)
     if solver not in SOLVERS:
         raise ValueError(f"unknown solver {solver!r}; allowed: {', '.join(SOLVERS)}")
+    if solver == "fatrop" and not FATROP_APPLIES:
+        raise ValueError("fatrop does not apply here: its structure detection needs x_{k+1} = F(x_k, u_k) "
+                         "stages, and this transcription (accelerations and midpoints as variables, implicit "
+                         "dynamics) has none; use --solver ipopt or sqp")
     t_build = time.perf_counter()
     tr = Transcription(problem, sch, complementarity=complementarity, symbolic=symbolic)
     opts = _solver_options(solver, verbose, max_iter, max_wall_time)
     if symbolic == "MX":
         opts["expand"] = False
+    if solver == "fatrop":
+        opts["equality"] = [bool(e) for e in (tr.lbg == tr.ubg)]
     plugin = {"ipopt": "ipopt", "sqp": "sqpmethod", "fatrop": "fatrop"}[solver]
     nlp_solver = ca.nlpsol("nlp", plugin, tr.nlp, opts)
 
@@ -168,9 +178,13 @@ def solve(problem: Problem, scheme: str = "hermite_simpson", solver: str = "ipop
         "contact_sites": [c.name for c in problem.robot.contacts],
         "x_goal": problem.x_goal.tolist(),
     })
-    traj = Trajectory(t=arrays["t"], q=arrays["q"], v=arrays["v"], a=arrays["a"], u=arrays["u"],
-                      contact_force=arrays["forces"], qfrc_external=arrays["f_ext"], meta=meta,
-                      u_mid=arrays["u_mid"]) if np.all(np.isfinite(wv)) else None
+    try:
+        traj = Trajectory(t=arrays["t"], q=arrays["q"], v=arrays["v"], a=arrays["a"], u=arrays["u"],
+                          contact_force=arrays["forces"], qfrc_external=arrays["f_ext"], meta=meta,
+                          u_mid=arrays["u_mid"])
+    except TrajectoryError:  # a diverged solver iterate (NaN/inf): no plan, and not a success
+        traj, success = None, False
+        meta["success"] = False
     return SolveResult(success=success, status=status, iterations=iterations, solve_time_s=solve_s,
                        cost=float(sol["f"]), max_defect=max_defect, max_dynamics_residual=max_res,
                        max_complementarity=max_comp, goal_error_m=goal_err, trajectory=traj, stages=stages)
