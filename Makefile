@@ -23,11 +23,14 @@ test: venv
 	MUJOCO_GL=$${MUJOCO_GL:-egl} $(PY) -m pytest -q
 	MUJOCO_GL=$${MUJOCO_GL:-egl} $(PY) -m pytest -q -m slow
 
+# plan the planar hop, replay it open loop and with TVLQR in MuJoCo, print the table, write
+# plots and videos under results/demo/ (and a rendered frame of each robot under results/)
 demo: venv
 	MUJOCO_GL=$${MUJOCO_GL:-egl} $(PY) -m envs.demo --out results
+	MUJOCO_GL=$${MUJOCO_GL:-egl} $(PY) -m validate demo --out results
 
 bench: venv
-	$(PY) -m benchmarks.bench_env
+	MUJOCO_GL=$${MUJOCO_GL:-egl} $(PY) -m benchmarks --out results/bench
 
 clean:
 	rm -rf build dist *.egg-info results/*.png

@@ -1,0 +1,1 @@
+"""Benchmarks (speed is measured here, never in timed tests). ``python -m benchmarks``."""
