@@ -7,9 +7,11 @@
     python -m benchmarks.bench_planner mx                        # textbook MX vs our SX, ratio
     python -m benchmarks.bench_planner all --json results/bench_planner.json
 
-Times are wall-clock of the solver (``solve_time_s``: IPOPT iterations, excluding the
-one-off CasADi build, reported separately as ``build_s``). Each figure is the median of
-the repeats; the machine and the load matter, so the JSON records both.
+Times: ``solve_time_s`` is the solver's wall-clock (IPOPT iterations, excluding the one-off
+CasADi build, reported as ``build_s``); ``solve_cpu_s`` is this process's CPU time over the
+same span — IPOPT runs single-threaded here, so on a shared, loaded machine the CPU time is
+the better estimate of the wall-clock on an idle one. Each figure is the median of the
+repeats; the JSON records the load average.
 """
 from __future__ import annotations
 
@@ -49,6 +51,7 @@ def _row(results, walls, builds, **extra):
     ok = [r.success for r in results]
     return {**extra, "success": f"{sum(ok)}/{len(ok)}",
             "solve_time_s": statistics.median(r.solve_time_s for r in results),
+            "solve_cpu_s": statistics.median(r.solve_cpu_s for r in results),
             "wall_s": statistics.median(walls), "build_s": statistics.median(builds),
             "iterations": statistics.median(r.iterations for r in results),
             "goal_error_m": statistics.median(r.goal_error_m for r in results),
@@ -114,12 +117,13 @@ def bench_random(n: int, robots, tol: float = 0.02) -> list[dict]:
             result, wall, _ = _solve(robot, **kw)
             ok = bool(result.success and result.goal_error_m <= tol)
             outcomes.append(ok)
-            times.append(result.solve_time_s)
+            times.append(result.solve_cpu_s)
             print(f"  {robot} task {i:2d} {kw}: {'ok' if ok else 'FAIL'} {result.status} "
-                  f"{result.solve_time_s:.2f}s goal err {100 * result.goal_error_m:.2f} cm", flush=True)
+                  f"{result.solve_time_s:.2f}s wall, {result.solve_cpu_s:.2f}s CPU, goal err "
+                  f"{100 * result.goal_error_m:.2f} cm", flush=True)
         row = {"robot": robot, "contact": "soft", "scheme": "hermite_simpson", "tasks": n,
-               "success_rate": sum(outcomes) / n, "median_solve_time_s": statistics.median(times),
-               "max_solve_time_s": max(times)}
+               "success_rate": sum(outcomes) / n, "median_solve_cpu_s": statistics.median(times),
+               "max_solve_cpu_s": max(times)}
         rows.append(row)
         print(_fmt(row), flush=True)
     return rows
@@ -158,6 +162,7 @@ def bench_scaling() -> list[dict]:
             result, wall, build = _solve("planar_hopper", scheme=scheme, nodes=nodes)
             row = {"scheme": scheme, "nodes": nodes, "success": result.success, "status": result.status,
                    "iterations": result.iterations, "solve_time_s": result.solve_time_s,
+                   "solve_cpu_s": result.solve_cpu_s,
                    "time_per_iteration_ms": 1e3 * result.solve_time_s / max(result.iterations, 1), "build_s": build}
             rows.append(row)
             print(_fmt(row), flush=True)

@@ -24,7 +24,7 @@ from pathlib import Path
 from assets.tasks import get_task
 
 COLUMNS = ("robot", "task", "contact", "scheme", "nodes", "success", "status", "iterations",
-           "solve_time_s", "build_time_s", "goal_error_m", "max_defect", "max_complementarity", "plan")
+           "solve_time_s", "solve_cpu_s", "build_time_s", "warm_start", "goal_error_m", "max_defect", "max_complementarity", "plan")
 
 
 def write_atomic(path: Path, text: str) -> None:
@@ -41,13 +41,13 @@ def write_atomic(path: Path, text: str) -> None:
 
 
 def markdown_table(rows: list[dict]) -> str:
-    head = ["robot", "contact", "scheme", "N", "status", "iter", "time [s]", "goal err [cm]",
+    head = ["robot", "contact", "scheme", "N", "status", "iter", "wall [s]", "CPU [s]", "goal err [cm]",
             "max defect", "max compl."]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for r in rows:
         ok = "solved" if r["success"] else f"**{r['status']}**"
         lines.append(f"| {r['robot']} | {r['contact']} | {r['scheme']} | {r['nodes']} | {ok} | {r['iterations']} | "
-                     f"{r['solve_time_s']:.2f} | {100 * r['goal_error_m']:.2f} | {r['max_defect']:.1e} | "
+                     f"{r['solve_time_s']:.2f} | {r['solve_cpu_s']:.2f} | {100 * r['goal_error_m']:.2f} | {r['max_defect']:.1e} | "
                      f"{r['max_complementarity']:.1e} |")
     return "\n".join(lines) + "\n"
 

@@ -39,6 +39,7 @@ class SolveResult:
     status: str
     iterations: int
     solve_time_s: float
+    solve_cpu_s: float
     cost: float
     max_defect: float
     max_dynamics_residual: float
@@ -48,7 +49,7 @@ class SolveResult:
     stages: list = field(default_factory=list)
 
     def summary(self) -> dict:
-        return {k: getattr(self, k) for k in ("success", "status", "iterations", "solve_time_s", "cost",
+        return {k: getattr(self, k) for k in ("success", "status", "iterations", "solve_time_s", "solve_cpu_s", "cost",
                                                "goal_error_m", "max_defect", "max_dynamics_residual",
                                                "max_complementarity")}
 
@@ -131,7 +132,7 @@ def solve(problem: Problem, scheme: str = "hermite_simpson", solver: str = "ipop
         warm_solver = ca.nlpsol("nlp_warm", plugin, tr.nlp, {**opts, **WARM_START_OPTIONS})
     build_s = time.perf_counter() - t_build
     lam_x = lam_g = None
-    stages, iterations, t0 = [], 0, time.perf_counter()
+    stages, iterations, t0, cpu0 = [], 0, time.perf_counter(), time.process_time()
     sol, stats = None, {}
     for stage, eps in enumerate(schedule):
         args = dict(x0=w0, lbx=tr.lbx, ubx=tr.ubx, lbg=tr.lbg, ubg=tr.ubg, p=eps)
@@ -152,6 +153,7 @@ def solve(problem: Problem, scheme: str = "hermite_simpson", solver: str = "ipop
         if not stages[-1]["success"]:
             break
     solve_s = time.perf_counter() - t0
+    solve_cpu_s = time.process_time() - cpu0  # this process's CPU time: the cost on an idle machine
     success = bool(stages[-1]["success"])
     wv = np.asarray(sol["x"]).ravel()
     arrays = tr.unpack(wv)
@@ -166,7 +168,8 @@ def solve(problem: Problem, scheme: str = "hermite_simpson", solver: str = "ipop
     meta = dict(problem.meta)
     meta.update({
         "contact": problem.contact.name, "scheme": sch.name, "solver": solver, "status": status,
-        "success": success, "iterations": iterations, "solve_time_s": solve_s, "build_time_s": build_s,
+        "success": success, "iterations": iterations, "solve_time_s": solve_s, "solve_cpu_s": solve_cpu_s,
+        "build_time_s": build_s,
         "cost": float(sol["f"]), "nodes": problem.nodes, "duration": float(arrays["t"][-1]),
         "variable_dt": problem.variable_dt, "complementarity": complementarity if tr.n_products else None,
         "eps_final": schedule[-1] if tr.n_products else None,
@@ -186,6 +189,7 @@ def solve(problem: Problem, scheme: str = "hermite_simpson", solver: str = "ipop
         traj, success = None, False
         meta["success"] = False
     return SolveResult(success=success, status=status, iterations=iterations, solve_time_s=solve_s,
+                       solve_cpu_s=solve_cpu_s,
                        cost=float(sol["f"]), max_defect=max_defect, max_dynamics_residual=max_res,
                        max_complementarity=max_comp, goal_error_m=goal_err, trajectory=traj, stages=stages)
 
