@@ -16,28 +16,20 @@ from __future__ import annotations
 import csv
 import io
 import json
-import os
-import tempfile
 import time
 from pathlib import Path
 
 from assets.tasks import get_task
+from trajopt.files import write_text
 
 COLUMNS = ("robot", "task", "contact", "scheme", "nodes", "success", "status", "iterations",
            "solve_time_s", "solve_cpu_s", "build_time_s", "warm_start", "goal_error_m", "max_defect", "max_complementarity", "plan")
 
 
 def write_atomic(path: Path, text: str) -> None:
-    """Write text to path via a temporary file in the same folder and a rename."""
+    """Write text to path atomically, creating the folder if needed."""
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=".tmp-", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w") as fh:
-            fh.write(text)
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
+    write_text(path, text)
 
 
 def markdown_table(rows: list[dict]) -> str:

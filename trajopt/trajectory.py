@@ -21,9 +21,8 @@ Files are written atomically (temporary file in the same folder, then rename).
 """
 from __future__ import annotations
 
+import io
 import json
-import os
-import tempfile
 import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -31,6 +30,7 @@ from pathlib import Path
 import numpy as np
 
 import assets
+from trajopt.files import write_bytes
 
 ARRAY_KEYS = ("t", "q", "v", "a", "u", "contact_force", "qfrc_external")
 
@@ -119,16 +119,9 @@ class Trajectory:
         if self.u_mid is not None:
             arrays["u_mid"] = self.u_mid
         arrays["meta"] = np.array(json.dumps(self.meta, sort_keys=True))
-        fd, tmp = tempfile.mkstemp(prefix=".tmp-", suffix=".npz", dir=folder)
-        try:
-            with os.fdopen(fd, "wb") as fh:
-                np.savez(fh, **arrays)
-            os.replace(tmp, path)
-        except BaseException:
-            if os.path.exists(tmp):
-                os.unlink(tmp)
-            raise
-        return path
+        buf = io.BytesIO()
+        np.savez(buf, **arrays)
+        return write_bytes(path, buf.getvalue())
 
     @classmethod
     def load(cls, path: str | Path, check_mjcf: bool = True) -> "Trajectory":

@@ -6,8 +6,10 @@ import csv
 import io
 import json
 import os
-import tempfile
 from pathlib import Path
+
+from trajopt.files import publish  # noqa: F401  (re-exported for validate.video)
+from trajopt.files import write_bytes as _write_bytes
 
 
 class OutputError(ValueError):
@@ -32,30 +34,8 @@ def check_writable(path: str | Path, create_parent: bool = False) -> Path:
     return path
 
 
-def _umask_mode() -> int:
-    mask = os.umask(0)
-    os.umask(mask)
-    return 0o666 & ~mask
-
-
-def publish(tmp: str | Path, path: str | Path) -> None:
-    """Give the temporary file ordinary permissions (mkstemp makes it 0600) and rename it."""
-    os.chmod(tmp, _umask_mode())
-    os.replace(tmp, path)
-
-
 def write_bytes(path: str | Path, data: bytes) -> Path:
-    path = check_writable(path)
-    fd, tmp = tempfile.mkstemp(prefix=".tmp-", suffix=path.suffix, dir=path.parent if str(path.parent) else ".")
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-        publish(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-    return path
+    return _write_bytes(check_writable(path), data)
 
 
 def write_text(path: str | Path, text: str) -> Path:
