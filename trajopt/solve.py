@@ -24,8 +24,10 @@ SOLVERS = ("ipopt", "sqp", "fatrop")
 #: option) rejects our stage layout ("specified structure of A does not correspond to what the
 #: interface can handle"); kept in the list so that the refusal is explicit, not silent
 FATROP_APPLIES = False
-#: complementarity relaxation schedule (scaled units, see trajopt.contact.base)
-EPS_SCHEDULE = (1e-2, 1e-3, 1e-4, 1e-5, 1e-6)
+#: complementarity relaxation schedule (scaled units, see trajopt.contact.base). Measured on
+#: the planar hop warm-started from the soft plan (CPU s, noslip / Coulomb): 5 stages
+#: 1e-2…1e-6 12.3 / 7.7; (1e-2, 1e-4, 1e-6) 10.9 / 5.1; (1e-3, 1e-6) 13.7 / 10.6.
+EPS_SCHEDULE = (1e-2, 1e-4, 1e-6)
 #: IPOPT restarted at a previous primal-dual solution (homotopy stages after the first)
 WARM_START_OPTIONS = {"ipopt.warm_start_init_point": "yes", "ipopt.warm_start_bound_push": 1e-9,
                       "ipopt.warm_start_mult_bound_push": 1e-9, "ipopt.mu_init": 1e-5}
