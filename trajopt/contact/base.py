@@ -60,6 +60,32 @@ class ContactModel:
         return ca.SX.zeros(0)
 
 
+class HardContact(ContactModel):
+    """Shared part of the complementarity models: per contact, ``per_contact`` scaled force
+    variables starting with λ_n / W; subclasses say how the tangential force is made of them."""
+
+    hard = True
+    per_contact: int = 1
+
+    @property
+    def n_vars(self) -> int:
+        return self.nc * self.per_contact
+
+    def normal_and_tangential(self, z, c):
+        """(λ_n / W, [λ_t / W per tangential axis]) of contact c."""
+        raise NotImplementedError
+
+    def forces(self, q, v, z):
+        out = []
+        for c in range(self.nc):
+            ln, lts = self.normal_and_tangential(z, c)
+            f = [0, 0, self.W * ln]
+            for axis, lt in zip(self.axes, lts):
+                f[axis] = self.W * lt
+            out.append(ca.vertcat(*f))
+        return ca.vertcat(*out)
+
+
 class NoContact(ContactModel):
     """No ground contact at all (robots without contact sites, flight-only problems)."""
 

@@ -15,20 +15,15 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
-from trajopt.contact.base import ContactModel
+from trajopt.contact.base import HardContact
 
 
-class HardCoulomb(ContactModel):
+class HardCoulomb(HardContact):
     name = "hard_coulomb"
-    hard = True
 
     @property
     def per_contact(self) -> int:
         return 1 + 3 * len(self.axes)
-
-    @property
-    def n_vars(self) -> int:
-        return self.nc * self.per_contact
 
     def bounds(self):
         return np.zeros(self.n_vars), np.full(self.n_vars, np.inf)
@@ -38,15 +33,9 @@ class HardCoulomb(ContactModel):
         triples = [(z[base + 1 + 3 * i], z[base + 2 + 3 * i], z[base + 3 + 3 * i]) for i in range(len(self.axes))]
         return z[base], triples
 
-    def forces(self, q, v, z):
-        out = []
-        for c in range(self.nc):
-            ln, triples = self._split(z, c)
-            f = [0, 0, self.W * ln]
-            for axis, (lp, lm, _) in zip(self.axes, triples):
-                f[axis] = self.W * (lp - lm)
-            out.append(ca.vertcat(*f))
-        return ca.vertcat(*out)
+    def normal_and_tangential(self, z, c):
+        ln, triples = self._split(z, c)
+        return ln, [lp - lm for lp, lm, _ in triples]
 
     def inequalities(self, q, v, z):
         gaps, vels = self.gap_and_velocity(q, v)

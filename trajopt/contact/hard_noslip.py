@@ -13,20 +13,15 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
-from trajopt.contact.base import ContactModel
+from trajopt.contact.base import HardContact
 
 
-class HardNoSlip(ContactModel):
+class HardNoSlip(HardContact):
     name = "hard_noslip"
-    hard = True
 
     @property
     def per_contact(self) -> int:
         return 1 + len(self.axes)
-
-    @property
-    def n_vars(self) -> int:
-        return self.nc * self.per_contact
 
     def bounds(self):
         lb = np.full(self.n_vars, -np.inf)
@@ -38,15 +33,7 @@ class HardNoSlip(ContactModel):
         base = c * self.per_contact
         return z[base], [z[base + 1 + i] for i in range(len(self.axes))]
 
-    def forces(self, q, v, z):
-        out = []
-        for c in range(self.nc):
-            ln, lts = self._split(z, c)
-            f = [0, 0, self.W * ln]
-            for axis, lt in zip(self.axes, lts):
-                f[axis] = self.W * lt
-            out.append(ca.vertcat(*f))
-        return ca.vertcat(*out)
+    normal_and_tangential = _split
 
     def inequalities(self, q, v, z):
         gaps, _ = self.gap_and_velocity(q, v)
