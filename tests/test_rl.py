@@ -67,7 +67,8 @@ def test_smoke_train_save_load_evaluate(runs, algo, robot):
     from validate.rl.policy import SB3Policy
 
     run_dir, summary = runs[(algo, robot)]
-    assert summary["status"] == "done" and summary["env_steps"] >= SMOKE[algo]["timesteps"]
+    assert summary["status"] == "done" and summary["agent_steps"] >= SMOKE[algo]["timesteps"]
+    assert summary["env_steps"] == summary["agent_steps"] * info_repeat(run_dir)
     assert summary["wall_clock_s"] > 0
     for f in ("model.zip", "vecnormalize.pkl", "train.json", "progress.csv"):
         assert (run_dir / f).is_file(), f
@@ -94,6 +95,10 @@ def test_smoke_train_save_load_evaluate(runs, algo, robot):
     jpath, cpath = save_evaluation(res, run_dir)
     assert json.loads(jpath.read_text())["overall"]["n"] == 2
     assert cpath.read_text().count("\n") == 3
+
+
+def info_repeat(run_dir) -> int:
+    return int(json.loads((run_dir / "train.json").read_text())["env"]["action_repeat"])
 
 
 def _zero_plan(traj):
@@ -215,8 +220,48 @@ def test_cli_eval_zero_and_compare(runs, tmp_path):
     assert soft["mean_goal_error_m"] == pytest.approx(0.155) and soft["compute_s"] == pytest.approx(15.0)
     assert rows[1]["source"] == "not available"
     ppo = next(r for r in rows if r["method"] == "PPO")
-    assert ppo["env_steps"] == SMOKE["ppo"]["timesteps"] and ppo["n_rollouts"] == 1
+    ppo_dir = runs[("ppo", "planar_hopper")][0]
+    assert ppo["env_steps"] == json.loads((ppo_dir / "train.json").read_text())["env_steps"]
+    assert ppo["env_steps"] >= SMOKE["ppo"]["timesteps"] and ppo["n_rollouts"] == 1
     md, cs = C.write(rows, tmp_path / "cmp")
     text = md.read_text()
     assert "| planar_hopper | PPO |" in text and "not available" in text
     assert cs.read_text().splitlines()[0].startswith("robot,method")
+
+
+def test_training_wrappers_keep_the_env_reward():
+    """NormalizedAction maps [-1, 1] onto ctrlrange; RandomGoal sets the env's goal; RespawnOnFall
+    restarts a fallen robot without ending the episode; rewards are the env's own."""
+    import gymnasium as gym
+
+    from validate.rl.wrappers import NormalizedAction, make_env
+
+    env = make_env("planar_hopper", goal_range=(0.2, 0.4), respawn_on_fall=True, max_episode_steps=300)
+    ref = gym.make("PlanarHopper-v0", terminate_when_fallen=False, max_episode_steps=300)
+    obs, _ = env.reset(seed=3)
+    goal = env.unwrapped.goal.copy()
+    assert 0.2 <= goal[0] <= 0.4 and obs[-1] == pytest.approx(goal[0] - obs[0])
+    ref.reset(seed=3, options={"goal": goal})
+    lo, hi = ref.unwrapped.model.actuator_ctrlrange.T
+    mapping = NormalizedAction(ref)
+    assert np.allclose(mapping.action(np.array([-1.0, -1.0])), lo)
+    assert np.allclose(mapping.action(np.array([1.0, 1.0])), hi)
+    assert np.allclose(mapping.reverse_action(mapping.action(np.array([0.3, -0.2]))), [0.3, -0.2])
+    rng = np.random.default_rng(0)
+    respawned = 0
+    for k in range(300):
+        a = rng.uniform(-1, 1, 2).astype(np.float32)
+        obs, r, term, trunc, info = env.step(a)
+        ctrl = mapping.action(a)
+        if respawned == 0:
+            _, r_ref, _, _, _ = ref.step(ctrl)
+            assert r == r_ref
+        if info["respawned"]:
+            respawned += 1
+            q0, _ = env.unwrapped.task.initial_state()
+            assert np.allclose(env.unwrapped.data.qpos, q0, atol=6e-3) and not term
+        assert not term
+        if trunc:
+            break
+    assert respawned >= 1 and trunc and k == 299
+    assert np.array_equal(env.unwrapped.goal, goal)  # the goal survives the restarts

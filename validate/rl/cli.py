@@ -2,8 +2,8 @@
 
     rl train --robot R --algo ppo|sac [--timesteps N] [--seed S] [--out DIR] [--sim-contact V]
              [--n-envs N] [--episode-steps N] [--action-repeat K] [--goal-range LO,HI]
-             [--set KEY=VALUE ...]
-             [--eval-every N] [--checkpoint-every N] [--log-every S] [--progress-bar]
+             [--goal-curriculum HI0,F] [--respawn-on-fall] [--set KEY=VALUE ...]
+             [--eval-every N] [--checkpoint-every N] [--max-minutes M] [--log-every S] [--progress-bar]
              [--evaluate] [--json]
     rl eval  RUN_DIR [--model final|best|PATH] [--sim-contacts all|V,V,...] [--seeds N]
              [--horizon S] [--out DIR] [--json]
@@ -85,6 +85,16 @@ def _range(text: str) -> tuple[float, float]:
     return lo, hi
 
 
+def _curriculum(text: str) -> tuple[float, float]:
+    try:
+        h0, frac = (float(v) for v in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not HI0,FRACTION (two numbers)") from None
+    if not (math.isfinite(h0) and 0.0 < frac <= 1.0):
+        raise argparse.ArgumentTypeError(f"{text!r}: need a finite HI0 and 0 < FRACTION <= 1")
+    return h0, frac
+
+
 def _value(text: str):
     try:
         return json.loads(text)
@@ -99,7 +109,7 @@ def build_parser() -> argparse.ArgumentParser:
     t = sub.add_parser("train", help="train PPO or SAC on one robot")
     t.add_argument("--robot", required=True, choices=assets.ROBOTS)
     t.add_argument("--algo", required=True, choices=ALGOS)
-    t.add_argument("--timesteps", type=_pos_int, default=None, help="env steps (default: per algo)")
+    t.add_argument("--timesteps", type=_pos_int, default=None, help="agent steps = policy decisions, each --action-repeat env steps of 0.01 s (default: per algo)")
     t.add_argument("--seed", type=int, default=0)
     t.add_argument("--out", default=None, help="run folder (default results/rl/<robot>_<algo>_s<seed>)")
     t.add_argument("--sim-contact", default="mujoco", choices=SIM_CONTACTS)
@@ -108,10 +118,16 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--action-repeat", type=_pos_int, default=None)
     t.add_argument("--goal-range", type=_range, default=None, metavar="LO,HI",
                    help="draw each training episode's goal from [LO, HI] m per goal axis")
+    t.add_argument("--goal-curriculum", type=_curriculum, default=None, metavar="HI0,FRACTION",
+                   help="with --goal-range: HI grows from HI0 to HI over this fraction of the run")
+    t.add_argument("--respawn-on-fall", action="store_true",
+                   help="training: a fall restarts the robot at the start, the episode goes on")
     t.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                    help="override a hyperparameter (JSON value), e.g. --set learning_rate=1e-4")
-    t.add_argument("--eval-every", type=_nonneg_int, default=None, help="env steps between evaluations (0: off)")
-    t.add_argument("--checkpoint-every", type=_nonneg_int, default=None, help="env steps between checkpoints (0: off)")
+    t.add_argument("--eval-every", type=_nonneg_int, default=None, help="agent steps between evaluations (0: off)")
+    t.add_argument("--checkpoint-every", type=_nonneg_int, default=None, help="agent steps between checkpoints (0: off)")
+    t.add_argument("--max-minutes", type=_pos_float, default=None,
+                   help="wall-clock budget: stop (and save) when training has run this long")
     t.add_argument("--log-every", type=_pos_float, default=30.0, help="seconds between log lines")
     t.add_argument("--progress-bar", action="store_true")
     t.add_argument("--evaluate", action="store_true", help="run `rl eval` on the result (all variants)")
@@ -152,8 +168,14 @@ def cmd_train(args) -> int:
     from validate.rl.hyperparams import DEFAULTS
     from validate.rl.train import train
 
+    import inspect
+
+    from validate.rl.train import algo_class
+
     overrides = _overrides(args.set)
-    allowed = set(DEFAULTS[args.algo]) - {"n_timesteps", "n_envs"}
+    sig = inspect.signature(algo_class(args.algo).__init__).parameters
+    allowed = (set(DEFAULTS[args.algo]) | set(sig)) - {"n_timesteps", "n_envs", "self", "policy", "env",
+                                                       "seed", "device", "verbose", "tensorboard_log"}
     bad = [k for k in overrides if k not in allowed]
     if bad:
         raise UsageError(f"--set {bad[0]!r} is not a {args.algo} hyperparameter; allowed: {', '.join(sorted(allowed))}")
@@ -164,13 +186,20 @@ def cmd_train(args) -> int:
         env_over["action_repeat"] = args.action_repeat
     if args.goal_range is not None:
         env_over["goal_range"] = list(args.goal_range)
+    if args.respawn_on_fall:
+        env_over["respawn_on_fall"] = True
+    if args.goal_curriculum is not None:
+        if args.goal_range is None:
+            raise UsageError("--goal-curriculum needs --goal-range")
+        env_over["goal_curriculum"] = list(args.goal_curriculum)
     if args.out is not None and Path(args.out).exists() and not Path(args.out).is_dir():
         raise UsageError(f"--out {args.out!r} exists and is not a folder")
     stream = sys.stderr if args.json else sys.stdout
     summary = train(args.robot, args.algo, args.timesteps, args.seed, args.out, args.sim_contact,
                     n_envs=args.n_envs, overrides=overrides, env_overrides=env_over,
                     log_every_s=args.log_every, progress_bar=args.progress_bar,
-                    checkpoint_every=args.checkpoint_every, eval_every=args.eval_every, stream=stream)
+                    checkpoint_every=args.checkpoint_every, eval_every=args.eval_every,
+                    max_minutes=args.max_minutes, stream=stream)
     out = {k: summary[k] for k in ("robot", "algo", "seed", "sim_contact", "env_steps",
                                    "wall_clock_s", "env_steps_per_s", "run_dir")}
     if args.evaluate:

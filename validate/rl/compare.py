@@ -6,7 +6,9 @@ Rows, per robot:
 * **planner** ``<contact> + tvlqr`` for each planning contact model (``soft``, ``hard_noslip``,
   ``hard_coulomb``). Sources, first that exists: (1) the validation study's CSV(s) under
   ``results/`` (any ``*.csv`` outside ``results/rl`` with columns ``controller``,
-  ``sim_contact``, ``success``, ``final_goal_error_m`` and a robot and planning-contact column);
+  ``sim_contact``, ``success``, ``final_goal_error_m`` and a robot and planning-contact column,
+  i.e. ``results/<robot>/study.csv`` of ``python -m validate study``; the ``hermite_simpson``
+  plans represent each contact model when the study has several schemes);
   (2) plan files (``plans/*.npz`` or ``--plans``), replayed here with TVLQR through
   ``validate.replay.replay`` on every simulator variant; (3) otherwise the row says
   "not available". Compute = the plan's solve time (``meta["solve_time_s"]``) + the TVLQR
@@ -17,9 +19,9 @@ Rows, per robot:
   missing). Compute = training wall-clock and env steps (one env step = 0.01 s simulated).
 
 Success rate and means are over all rollouts of the row: the simulator variants (× seeds for
-RL). J is the report's task cost over the task's horizon t_f (``validate.rl.metrics``); for
-planner rows read from a study CSV without a J column it is the plan's own cost
-(``plan cost``, marked ``*``).
+RL). J is the report's task cost over the task's horizon t_f (``validate.rl.metrics``), for
+planner rows computed from TVLQR replays of the study's plan files (deterministic: the same
+runs the study scored); when those files are missing, the plan's own cost is shown (marked ``*``).
 """
 from __future__ import annotations
 
@@ -34,6 +36,8 @@ import numpy as np
 import assets
 
 PLANNER_CONTACTS = ("soft", "hard_noslip", "hard_coulomb")
+#: the scheme whose plans represent a contact model when the study has several
+PLANNER_SCHEME = "hermite_simpson"
 COLUMNS = ("robot", "method", "source", "compute_s", "compute", "env_steps", "n_rollouts",
            "success_mujoco", "success_rate", "mean_goal_error_m", "mean_cost_J", "mean_effort")
 _STUDY_NEEDS = {"controller", "sim_contact", "success", "final_goal_error_m"}
@@ -101,18 +105,55 @@ def _planner_row(robot, contact, replays: list[dict], source: str, solve_s, prep
             "mean_effort": _mean(r.get("effort") for r in tv)}
 
 
-def planner_rows_from_study(robot: str, rows: list[dict]) -> dict:
-    """{contact: row} from study CSV rows of ``robot``."""
+def _replay_costs(plan_file: str, robot: str, variants) -> dict:
+    """{sim_contact: J} of TVLQR replays of ``plan_file`` (the study's own plan), {} on failure."""
+    from validate.replay import ReplayError, load_plan, replay
+    from validate.rl.metrics import task_cost
+
+    try:
+        plan = load_plan(plan_file, robot)
+    except (ReplayError, ValueError, OSError):
+        return {}
+    out = {}
+    for v in variants:
+        res = replay(plan, "tvlqr", v)
+        out[v] = task_cost(res.sim_trajectory, robot, plan.meta.get("goal"))["cost_J"]
+    return out
+
+
+def planner_rows_from_study(robot: str, rows: list[dict], scheme: str = PLANNER_SCHEME,
+                            replay_costs: bool = True) -> dict:
+    """{contact: row} from study CSV rows of ``robot`` (plans of ``scheme`` when the study has
+    them, else of its first scheme). With ``replay_costs`` J is computed from TVLQR replays of
+    the study's plan file; otherwise the plan's own cost is shown (marked ``*``)."""
     out = {}
     for contact in PLANNER_CONTACTS:
         mine = [r for r in rows if r.get("robot") == robot
                 and contact in (r.get("plan_contact"), r.get("contact"), r.get("planning_contact"))]
         if not mine:
             continue
-        solve = _mean(r.get("solve_time_s") for r in mine)
-        prep = _mean(r.get("prepare_time_s") for r in mine if r.get("controller") == "tvlqr")
-        cost = _mean(r.get("plan_cost", r.get("cost")) for r in mine)
-        row = _planner_row(robot, contact, mine, f"study {Path(mine[0]['_file']).name}", solve, prep, cost)
+        schemes = sorted({r.get("plan_scheme") or "" for r in mine})
+        pick = scheme if scheme in schemes else schemes[0]
+        mine = [r for r in mine if (r.get("plan_scheme") or "") == pick]
+        label = f"{contact}/{pick}" if pick else contact
+        ok = [r for r in mine if r.get("status", "ok") == "ok"]
+        if not ok:
+            status = next((r.get("solve_status") or r.get("status") for r in mine), "failed")
+            out[contact] = {"robot": robot, "method": f"planner {label} + tvlqr",
+                            "source": f"study: solve {status}", "compute": "solve failed",
+                            "compute_s": _f(mine[0].get("solve_time_s"))}
+            continue
+        tv = [r for r in ok if r.get("controller") == "tvlqr"]
+        if replay_costs and tv and tv[0].get("plan_file") and "cost_J" not in tv[0]:
+            costs = _replay_costs(tv[0]["plan_file"], robot, [r["sim_contact"] for r in tv])
+            for r in tv:
+                if r["sim_contact"] in costs:
+                    r["cost_J"] = costs[r["sim_contact"]]
+        solve = _mean(r.get("solve_time_s") for r in ok)
+        prep = _mean(r.get("prepare_time_s") for r in tv)
+        cost = _mean(r.get("plan_cost", r.get("cost")) for r in ok)
+        row = _planner_row(robot, label, ok, f"study {Path(ok[0]['_file']).parent.name}/"
+                           f"{Path(ok[0]['_file']).name}", solve, prep, cost)
         if row:
             out[contact] = row
     return out
@@ -195,7 +236,7 @@ def rl_row(run_dir: Path, evaluate_missing: bool = True, sim_contacts=None, seed
 # --------------------------------------------------------------------------- table
 def compare(results: str | Path = "results", rl_dir: str | Path | None = None,
             plans: list[str | Path] | None = None, robots=assets.ROBOTS, evaluate_missing: bool = True,
-            sim_contacts=None) -> list[dict]:
+            sim_contacts=None, replay_costs: bool = True) -> list[dict]:
     """All rows (dicts with :data:`COLUMNS`), robot by robot: planner rows then RL rows."""
     from envs.contact_variants import SIM_CONTACTS
 
@@ -207,7 +248,7 @@ def compare(results: str | Path = "results", rl_dir: str | Path | None = None,
     runs = rl_runs(rl_dir)
     rows = []
     for robot in robots:
-        found = planner_rows_from_study(robot, study)
+        found = planner_rows_from_study(robot, study, replay_costs=replay_costs)
         missing = [c for c in PLANNER_CONTACTS if c not in found]
         if missing and plan_files:
             found.update({c: r for c, r in planner_rows_from_plans(robot, plan_files, variants).items()

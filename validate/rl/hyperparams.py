@@ -17,23 +17,41 @@ SAC ``Hopper-v3``::
     buffer_size 1e6, batch_size 256, tau 0.005, gamma 0.99, train_freq 1, gradient_steps 1,
     ent_coef auto, net_arch [256, 256])
 
-What we change, and why (each measured here, see the README's RL section):
+What we change, and why (measured on this machine, planar hopper; the exploration runs are
+listed in ``validate/rl/README.md``):
 
-* **Episodes** (``validate.rl.wrappers``): no termination on a fall in training (the env's
-  reward is a pure cost, so with termination falling at once is optimal); episode length
-  ``max_episode_steps`` below.
-* **PPO ``n_envs`` 8, ``n_steps`` 256, ``batch_size`` 256** instead of 1 / 512 / 32: the envs
-  step at ~40k steps/s, so PPO is bound by the network; 8 envs in one ``DummyVecEnv`` batch the
-  forward passes (measured 2.9k env steps/s against 0.8k for the zoo's single env and
-  batch 32, one thread, this machine).
+* **No termination on a fall, and a restart instead** (``validate.rl.wrappers``): the env's
+  reward is a pure cost (≤ 0), so with termination falling at once is optimal (zero action:
+  fall after 1.4 s, return −17; random actions: 0.15 s, −2.5). Without termination every PPO
+  and SAC run we tried (1–2M env steps) learned to *dive*: fall forward onto the goal and lie
+  there (goal error 4–10 cm, but fallen) — lying costs only the height error,
+  10·(0.52 − 0.09)² ≈ 2 per second, far less than standing 1 m away (10 per second).
+  ``respawn_on_fall`` keeps the fixed horizon and the env's reward but puts a fallen robot
+  back at the start, so a fall costs what the start costs; with it PPO hopped forward without
+  falling within 600k steps.
+* **Training goals** drawn uniformly from ``[0, 1.2 × task goal]`` per axis (``goal_range``,
+  the env's own goal option; the observation carries the goal offset): a task distribution,
+  not a reward change. Evaluation is at the task's goal.
+* **Exploration noise**: PPO ``log_std_init`` −3 (σ = 0.05 of the half control range) instead
+  of −2, ``ent_coef`` 0; SAC ``target_entropy`` −4 instead of −nu. A stance LQR on MuJoCo's
+  linearisation keeps the hopper standing with Gaussian control noise of σ = 0.05 but falls
+  within 0.3–4.5 s at σ = 0.135 (the zoo's −2): with that much noise no policy can learn to
+  stand (measured: the learned σ stayed at 0.12 after 1.6M steps).
+* **Action repeat 2 for PPO, 4 for SAC** (50 Hz / 25 Hz decisions; the env steps at 100 Hz):
+  fewer decisions per simulated second; the stance LQR still stabilises with 40 ms holds.
+* **Episodes of 5 s** (the registration's 500 steps), PPO ``gamma`` 0.995 per 20 ms decision
+  (4 s look-ahead), SAC 0.98 per 40 ms (2 s).
+* **PPO ``n_envs`` 8, ``n_steps`` 256, ``batch_size`` 256, ``n_epochs`` 10, learning rate
+  3e-4** instead of 1 / 512 / 32 / 5 / 9.8e-5: the envs step at ~40k steps/s, so PPO is bound by
+  the network; 8 envs in one ``DummyVecEnv`` batch the forward passes (2.9k env steps/s
+  against 0.8k for the zoo's single env and batch 32, one thread); with the zoo's learning rate
+  and 5 epochs the policy had not learned to stand after 1M steps.
 * **Observation normalisation** (VecNormalize, statistics saved with the model, frozen at
-  evaluation) for both algorithms; **no reward normalisation**: the first random episodes
-  flail on the ground and cost ~1e3 per second, and VecNormalize's running return variance
-  keeps that scale long after, shrinking the useful signal by orders of magnitude
-  (measured: PPO with ``norm_reward`` learned to lie still, return −200 after 600k steps,
-  worse than the zero action's −110).
-* ``gamma``: the zoo's 0.999 (Hopper's 1000-step episodes) would look 10 s ahead; our
-  episodes are 2–5 s, so 0.99 (1 s).
+  evaluation); **no reward normalisation**: the first random episodes flail on the ground at a
+  cost of ~1e3 per second, and the running return variance keeps that scale long after
+  (measured: with ``norm_reward`` PPO learned to lie still, return −200 after 600k steps, worse
+  than the zero action's −110).
+* SAC ``learning_starts`` 5000 instead of 10000 (a one-hour budget is ~100–200k steps here).
 
 Everything here is plain data (no stable-baselines3 import); ``validate.rl.train`` turns
 ``policy_kwargs["activation_fn"]`` (a name) into the torch class.
@@ -57,20 +75,26 @@ SAC_ZOO_HOPPER = dict(
     gradient_steps=1, ent_coef="auto", policy_kwargs=dict(net_arch=[256, 256]),
 )
 
+_PPO_POLICY = dict(log_std_init=-3.0, ortho_init=False, activation_fn="relu",
+                   net_arch=dict(pi=[256, 256], vf=[256, 256]))
+
 #: our settings per algorithm (the zoo's, with the changes of the module docstring)
 DEFAULTS = {
     "ppo": {**copy.deepcopy(PPO_ZOO_HOPPER),
-            "n_envs": 8, "n_steps": 256, "batch_size": 256, "gamma": 0.99,
-            "n_timesteps": 3_000_000},
-    "sac": {**copy.deepcopy(SAC_ZOO_HOPPER), "n_timesteps": 300_000},
+            "n_envs": 8, "n_steps": 256, "batch_size": 256, "n_epochs": 10, "learning_rate": 3e-4,
+            "gamma": 0.995, "gae_lambda": 0.95, "ent_coef": 0.0, "policy_kwargs": _PPO_POLICY,
+            "n_timesteps": 4_000_000},
+    "sac": {**copy.deepcopy(SAC_ZOO_HOPPER), "learning_starts": 5000, "gamma": 0.98,
+            "target_entropy": -4.0, "n_timesteps": 300_000},
 }
 
-#: wrapper / episode settings per algorithm (``validate.rl.wrappers.make_env``)
+#: wrapper / episode settings per algorithm (``validate.rl.wrappers.make_env``); ``goal_range``
+#: is a multiple of the task goal (see :func:`hyperparams`)
 ENV_DEFAULTS = {
-    "ppo": dict(max_episode_steps=200, action_repeat=1, normalize_obs=True, normalize_reward=False,
-                goal_range=None),
-    "sac": dict(max_episode_steps=200, action_repeat=1, normalize_obs=True, normalize_reward=False,
-                goal_range=None),
+    "ppo": dict(max_episode_steps=500, action_repeat=2, normalize_obs=True, normalize_reward=False,
+                goal_range=(0.0, 1.2), goal_curriculum=None, respawn_on_fall=True),
+    "sac": dict(max_episode_steps=500, action_repeat=4, normalize_obs=True, normalize_reward=False,
+                goal_range=(0.0, 1.2), goal_curriculum=None, respawn_on_fall=True),
 }
 
 #: per-robot overrides {robot: {algo: {key: value}}}
@@ -78,11 +102,20 @@ ROBOT_OVERRIDES: dict[str, dict[str, dict]] = {}
 
 
 def hyperparams(algo: str, robot: str) -> tuple[dict, dict]:
-    """(algorithm kwargs incl. ``n_envs`` and ``n_timesteps``, env settings) for ``algo`` on ``robot``."""
+    """(algorithm kwargs incl. ``n_envs`` and ``n_timesteps``, env settings) for ``algo`` on ``robot``.
+
+    ``goal_range`` comes out in metres: the multiples of :data:`ENV_DEFAULTS` times the task's
+    goal distance per axis (planar hopper and biped 1.0 m → [0, 1.2] m; hopper3d 0.5 m per
+    axis → [0, 0.6] m)."""
     if algo not in ALGOS:
         raise ValueError(f"unknown algo {algo!r}; allowed: {', '.join(ALGOS)}")
+    from assets.tasks import get_task
+
     hp = copy.deepcopy(DEFAULTS[algo])
     env = copy.deepcopy(ENV_DEFAULTS[algo])
+    if env.get("goal_range") is not None:  # multiples of the task goal → metres
+        g = max(abs(float(v)) for v in get_task(robot).goal)
+        env["goal_range"] = [round(env["goal_range"][0] * g, 6), round(env["goal_range"][1] * g, 6)]
     for key, value in ROBOT_OVERRIDES.get(robot, {}).get(algo, {}).items():
         (env if key in env else hp)[key] = copy.deepcopy(value)
     return hp, env

@@ -92,7 +92,7 @@ class _LivePolicy:
 
 def _callbacks(run_dir: Path, robot: str, sim_contact: str, total: int, n_envs: int,
                log_every_s: float, checkpoint_every: int, eval_every: int, eval_seeds: int,
-               action_repeat: int, stream):
+               action_repeat: int, stream, curriculum=None, max_wall_s: float | None = None):
     from stable_baselines3.common.callbacks import BaseCallback, CallbackList, CheckpointCallback
 
     class Progress(BaseCallback):
@@ -151,6 +151,10 @@ def _callbacks(run_dir: Path, robot: str, sim_contact: str, total: int, n_envs: 
                     vn.save(str(run_dir / "best_vecnormalize.pkl"))
 
         def _on_step(self):
+            if max_wall_s and time.time() - self.t0 >= max_wall_s:
+                print(f"[rl train] wall-clock budget of {max_wall_s:.0f} s reached at "
+                      f"{self.num_timesteps} steps: stopping", file=stream, flush=True)
+                return False
             if eval_every and self.num_timesteps >= self.next_eval:
                 self.next_eval += eval_every
                 self._evaluate()
@@ -163,7 +167,25 @@ def _callbacks(run_dir: Path, robot: str, sim_contact: str, total: int, n_envs: 
                 self._evaluate()
             self._log(final=True)
 
+    class GoalCurriculum(BaseCallback):
+        """Grow the upper end of the training goal range linearly (see ``wrappers.RandomGoal``)."""
+
+        def __init__(self, lo, hi_start, hi_end, fraction):
+            super().__init__()
+            self.lo, self.h0, self.h1, self.frac = lo, hi_start, hi_end, fraction
+            self.last = None
+
+        def _on_step(self):
+            p = min(1.0, self.num_timesteps / max(self.frac * total, 1.0))
+            hi = round(self.h0 + p * (self.h1 - self.h0), 3)
+            if hi != self.last:
+                self.training_env.env_method("set_goal_range", self.lo, hi)
+                self.last = hi
+            return True
+
     cbs = [Progress()]
+    if curriculum is not None:
+        cbs.append(GoalCurriculum(*curriculum))
     if checkpoint_every:
         cbs.append(CheckpointCallback(save_freq=max(checkpoint_every // n_envs, 1),
                                       save_path=str(run_dir / "checkpoints"), name_prefix="model",
@@ -175,14 +197,19 @@ def train(robot: str, algo: str, timesteps: int | None = None, seed: int = 0,
           out: str | Path | None = None, sim_contact: str = "mujoco", *,
           n_envs: int | None = None, overrides: dict | None = None, env_overrides: dict | None = None,
           log_every_s: float = 30.0, progress_bar: bool = False, checkpoint_every: int | None = None,
-          eval_every: int | None = None, eval_seeds: int = 3, stream=None) -> dict:
-    """Train ``algo`` on ``robot`` for ``timesteps`` env steps; return the run summary (``train.json``).
+          eval_every: int | None = None, eval_seeds: int = 3, max_minutes: float | None = None,
+          stream=None) -> dict:
+    """Train ``algo`` on ``robot`` for ``timesteps`` agent steps (SB3's ``total_timesteps``: policy
+    decisions; each is ``action_repeat`` env steps of 0.01 s, ``train.json`` records both);
+    return the run summary (``train.json``).
 
     ``overrides`` / ``env_overrides`` replace entries of :func:`validate.rl.hyperparams.hyperparams`
-    (e.g. ``{"learning_rate": 1e-4}``, ``{"max_episode_steps": 500}``). ``eval_every`` env steps
+    (e.g. ``{"learning_rate": 1e-4}``, ``{"max_episode_steps": 500}``). ``eval_every`` agent steps
     (default: off below 200k steps, else every 10 % of the run) a deterministic evaluation is
     logged to ``evals.csv`` and the best model kept. Checkpoints every ``checkpoint_every``
-    steps (default: every 10 % of the run, off below 50k).
+    agent steps (default: every 10 % of the run, off below 50k). ``max_minutes``: stop early (and
+    save as usual) when the training wall-clock exceeds it; ``train.json`` then says
+    ``stopped_by = "wall_clock_budget"`` and ``env_steps`` is what was reached.
     """
     import torch
 
@@ -229,8 +256,15 @@ def train(robot: str, algo: str, timesteps: int | None = None, seed: int = 0,
     _write_json(run_dir / RUN_FILE, info)
 
     set_random_seed(seed)
+    curriculum = None
+    goal_range = env_cfg.get("goal_range")
+    if goal_range is not None and env_cfg.get("goal_curriculum") is not None:
+        h0, frac = (float(v) for v in env_cfg["goal_curriculum"])
+        curriculum = (float(goal_range[0]), h0, float(goal_range[1]), frac)
+        goal_range = (curriculum[0], max(curriculum[0], h0))
     wrapper_kw = dict(max_episode_steps=env_cfg["max_episode_steps"],
-                      action_repeat=env_cfg["action_repeat"], goal_range=env_cfg.get("goal_range"))
+                      action_repeat=env_cfg["action_repeat"], goal_range=goal_range,
+                      respawn_on_fall=bool(env_cfg.get("respawn_on_fall", False)))
     venv = make_vec_env(lambda: make_env(robot, sim_contact, train=True, **wrapper_kw), n_envs=n,
                         seed=seed, monitor_dir=str(run_dir / "monitor"), vec_env_cls=DummyVecEnv)
     if env_cfg["normalize_obs"] or env_cfg["normalize_reward"]:
@@ -244,7 +278,8 @@ def train(robot: str, algo: str, timesteps: int | None = None, seed: int = 0,
                              policy_kwargs=pk, **kwargs)
     model.set_logger(configure(str(run_dir), ["csv"]))
     callbacks = _callbacks(run_dir, robot, sim_contact, total, n, log_every_s, checkpoint_every,
-                           eval_every, eval_seeds, env_cfg["action_repeat"], stream)
+                           eval_every, eval_seeds, env_cfg["action_repeat"], stream, curriculum,
+                           None if max_minutes is None else 60.0 * float(max_minutes))
     t0 = time.time()
     model.learn(total_timesteps=total, callback=callbacks, progress_bar=progress_bar)
     wall = time.time() - t0
@@ -254,6 +289,8 @@ def train(robot: str, algo: str, timesteps: int | None = None, seed: int = 0,
     steps = int(model.num_timesteps) * int(env_cfg["action_repeat"])
     dt = float(venv.get_attr("unwrapped")[0].dt) if hasattr(venv, "get_attr") else float("nan")
     info.update(status="done", finished_at=time.strftime("%Y-%m-%dT%H:%M:%S"),
+                stopped_by="wall_clock_budget" if model.num_timesteps < total else "timesteps",
+                max_minutes=max_minutes,
                 wall_clock_s=wall, env_steps=steps, agent_steps=int(model.num_timesteps),
                 env_steps_per_s=steps / max(wall, 1e-9), control_period_s=dt, simulated_s=steps * dt)
     venv.close()

@@ -14,6 +14,17 @@
    ``reset(options={"goal": ...})``; the reward is the env's, for that goal. The observation
    already carries the goal offset, so the policy is goal-conditioned; evaluation uses the
    task's goal. (A task *distribution*, not a change of the reward: see ``hyperparams``.)
+   ``set_goal_range(lo, hi)`` changes the range between episodes (the goal curriculum of
+   ``validate.rl.train``: ``hi`` grows from ``goal_curriculum[0]`` to ``goal_range[1]`` over
+   the first ``goal_curriculum[1]`` fraction of the run).
+
+4. :class:`RespawnOnFall` (optional, ``respawn_on_fall=True``) — a fall ends the *attempt*,
+   not the episode: the robot is put back at the task's start state (a fresh
+   ``Task.initial_state`` + reset noise, same goal) and the episode's clock and the env's
+   reward go on. The return is still the sum of the env's own rewards over the fixed horizon;
+   falling now costs what the start state costs (for the task: 1 m from the goal, about
+   −10 per simulated second) instead of what lying on the ground costs, and the training data
+   holds no fallen robot dragging itself around.
 
 Training episodes (``train=True``) run with ``terminate_when_fallen=False`` — this is a change of
 the *episode* definition, not of the reward. The env's reward is a pure cost
@@ -82,6 +93,30 @@ class ActionRepeat(gym.Wrapper):
         return obs, total, terminated, truncated, info
 
 
+class RespawnOnFall(gym.Wrapper):
+    """On a fall (``info["fallen"]``) reset the robot's state to a new start state of the task
+    (``env.unwrapped.reset()``: goal kept, episode step counter of the outer TimeLimit kept);
+    the reward of that step is the env's. ``info["respawned"]`` marks the step, ``info["falls"]``
+    counts the falls of the episode."""
+
+    def __init__(self, env: gym.Env):
+        super().__init__(env)
+        self.falls = 0
+
+    def reset(self, *, seed=None, options=None):
+        self.falls = 0
+        return self.env.reset(seed=seed, options=options)
+
+    def step(self, action):
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        info = dict(info, respawned=False, falls=self.falls)
+        if info.get("fallen") and not (terminated or truncated):
+            self.falls += 1
+            obs, _ = self.env.unwrapped.reset()
+            info.update(respawned=True, falls=self.falls)
+        return obs, reward, terminated, truncated, info
+
+
 class RandomGoal(gym.Wrapper):
     """Draw each episode's goal uniformly from ``[lo, hi]`` per goal axis (the wrapper's own
     seeded generator); passed to the env as ``reset(options={"goal": g})``."""
@@ -97,6 +132,13 @@ class RandomGoal(gym.Wrapper):
         self.lo, self.hi, self.n = lo, hi, len(task.goal_dofs)
         self._rng = np.random.default_rng(seed)
 
+    def set_goal_range(self, lo: float, hi: float) -> None:
+        """Draw the next episodes' goals from ``[lo, hi]`` (checked against the task's range)."""
+        task = self.env.unwrapped.task
+        task.check_goal([lo] * self.n)
+        task.check_goal([hi] * self.n)
+        self.lo, self.hi = float(lo), float(max(lo, hi))
+
     def reset(self, *, seed=None, options=None):
         if seed is not None:
             self._rng = np.random.default_rng(seed)
@@ -107,7 +149,8 @@ class RandomGoal(gym.Wrapper):
 
 def make_env(robot: str, sim_contact: str = "mujoco", *, train: bool = True, goal=None,
              max_episode_steps: int | None = None, action_repeat: int = 1,
-             normalize_action: bool = True, goal_range=None, **env_kwargs) -> gym.Env:
+             normalize_action: bool = True, goal_range=None, respawn_on_fall: bool = False,
+             **env_kwargs) -> gym.Env:
     """The wrapped env of ``robot`` (see the module docstring).
 
     Args:
@@ -120,6 +163,7 @@ def make_env(robot: str, sim_contact: str = "mujoco", *, train: bool = True, goa
         action_repeat: hold each action this many env steps.
         normalize_action: act in [-1, 1]^nu (default) instead of the ctrlrange.
         goal_range: (lo, hi) m: draw each episode's goal from it (:class:`RandomGoal`).
+        respawn_on_fall: restart the robot at the start state after a fall (:class:`RespawnOnFall`).
     """
     if sim_contact not in SIM_CONTACTS:
         raise ValueError(f"unknown sim_contact {sim_contact!r}; allowed: {', '.join(SIM_CONTACTS)}")
@@ -131,6 +175,8 @@ def make_env(robot: str, sim_contact: str = "mujoco", *, train: bool = True, goa
     if max_episode_steps is not None:
         kwargs["max_episode_steps"] = int(max_episode_steps)
     env = gym.make(env_id(robot), **kwargs)
+    if respawn_on_fall:
+        env = RespawnOnFall(env)
     if normalize_action:
         env = NormalizedAction(env)
     if goal_range is not None:
