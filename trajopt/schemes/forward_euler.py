@@ -2,8 +2,8 @@
 
 Explicit Euler is only stable for ΔT ω < 2 on an oscillation of frequency ω; the stiff
 soft contact (foot on a κ = 1e4 N/m ground: ω ≈ 110 rad/s) needs ΔT < 18 ms, so the
-command line uses twice the task's default nodes with this scheme (measured: the
-planar hop is infeasible at N = 50, solves at N = 100).
+command line uses twice the task's default nodes with this scheme (measured on the
+planar hop: IPOPT reports it infeasible at N = 25; N = 50 and 100 solve).
 """
 from __future__ import annotations
 
