@@ -246,22 +246,9 @@ class Transcription:
         return w0
 
     def _contact_guess_from(self, warm, t, q):
-        """Hard-contact variables from a warm-start trajectory's contact forces (scaled by W)."""
-        c = self.problem.contact
-        if not c.hard:
-            return np.zeros(c.n_vars)
-        F = _interp_rows(warm.t, warm.contact_force.reshape(warm.N, -1), t).reshape(-1, 3) / c.W
-        z = np.zeros(c.n_vars)
-        for i in range(c.nc):
-            base = i * c.per_contact
-            z[base] = max(F[i, 2], 0.0)
-            for j, axis in enumerate(c.axes):
-                if c.name == "hard_noslip":
-                    z[base + 1 + j] = F[i, axis]
-                else:
-                    z[base + 1 + 3 * j] = max(F[i, axis], 0.0)
-                    z[base + 2 + 3 * j] = max(-F[i, axis], 0.0)
-        return z
+        """The contact model's variables matching a warm-start trajectory's forces at t."""
+        F = _interp_rows(warm.t, warm.contact_force.reshape(warm.N, -1), t).reshape(-1, 3)
+        return self.problem.contact.variables_from_forces(F)
 
     # ------------------------------------------------------------------ solution
     def unpack(self, wv: np.ndarray) -> dict:

@@ -40,6 +40,11 @@ class ContactModel:
     def guess(self, q: np.ndarray) -> np.ndarray:
         return np.zeros(self.n_vars)
 
+    def variables_from_forces(self, F: np.ndarray) -> np.ndarray:
+        """(n_vars,) variables that produce the world-frame contact forces F (nc, 3), N
+        (a warm start from another plan). Models without variables return an empty array."""
+        return np.zeros(self.n_vars)
+
     # ---------------------------------------------------------------- geometry
     def gap_and_velocity(self, q, v):
         """Per contact: Φ (signed distance foot sphere – floor, m) and the site velocity (3,)."""
