@@ -135,6 +135,18 @@ def test_zero_controller_same_metrics_as_plan_replay(robot):
     rep_cost = task_cost(replay(_zero_plan(traj), "open_loop", "mujoco").sim_trajectory, robot)
     assert row["cost_J"] == pytest.approx(rep_cost["cost_J"], rel=1e-12)
 
+    # compare's planner path (validate.rl.rollout.plan_rollout: the replay set-up, run to t_f)
+    # on the same plan equals the policy rollout run to t_f
+    from validate.rl.metrics import rl_metrics
+    from validate.rl.rollout import plan_rollout
+    full, _ = rollout(policy, robot, "mujoco", horizon_s=2.0, reset_noise_scale=0.0, frame_skip=1)
+    ptraj, pinfo = plan_rollout(_zero_plan(full), "open_loop", "mujoco")
+    assert np.array_equal(ptraj.q, full.q) and np.array_equal(ptraj.u, full.u)
+    mp, mf = rl_metrics(ptraj, robot), rl_metrics(full, robot)
+    for k in ("success", "final_goal_error_m", "standing", "cost_J", "effort", "fell_at_s", "stopped"):
+        assert mp[k] == mf[k], k
+    assert pinfo["prepare_time_s"] >= 0
+
     # the RL control period (frame_skip 5) integrates the same physics steps: same final state
     row5 = evaluate(policy, robot, ["mujoco"], seeds=[0], horizon_s=1.0, reset_noise_scale=0.0)["rows"][0]
     row1 = evaluate(policy, robot, ["mujoco"], seeds=[0], horizon_s=1.0, reset_noise_scale=0.0,

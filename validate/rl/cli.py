@@ -3,7 +3,8 @@
     rl train --robot R --algo ppo|sac [--timesteps N] [--seed S] [--out DIR] [--sim-contact V]
              [--n-envs N] [--episode-steps N] [--action-repeat K] [--goal-range LO,HI]
              [--goal-curriculum HI0,F] [--respawn-on-fall] [--set KEY=VALUE ...]
-             [--eval-every N] [--checkpoint-every N] [--max-minutes M] [--log-every S] [--progress-bar]
+             [--eval-every N] [--checkpoint-every N] [--max-minutes M] [--init-from MODEL.zip]
+             [--log-every S] [--progress-bar]
              [--evaluate] [--json]
     rl eval  RUN_DIR [--model final|best|PATH] [--sim-contacts all|V,V,...] [--seeds N]
              [--horizon S] [--out DIR] [--json]
@@ -126,6 +127,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="override a hyperparameter (JSON value), e.g. --set learning_rate=1e-4")
     t.add_argument("--eval-every", type=_nonneg_int, default=None, help="agent steps between evaluations (0: off)")
     t.add_argument("--checkpoint-every", type=_nonneg_int, default=None, help="agent steps between checkpoints (0: off)")
+    t.add_argument("--init-from", default=None, metavar="MODEL.zip",
+                   help="continue from a model of an earlier run (with its VecNormalize statistics)")
     t.add_argument("--max-minutes", type=_pos_float, default=None,
                    help="wall-clock budget: stop (and save) when training has run this long")
     t.add_argument("--log-every", type=_pos_float, default=30.0, help="seconds between log lines")
@@ -199,7 +202,7 @@ def cmd_train(args) -> int:
                     n_envs=args.n_envs, overrides=overrides, env_overrides=env_over,
                     log_every_s=args.log_every, progress_bar=args.progress_bar,
                     checkpoint_every=args.checkpoint_every, eval_every=args.eval_every,
-                    max_minutes=args.max_minutes, stream=stream)
+                    max_minutes=args.max_minutes, init_from=args.init_from, stream=stream)
     out = {k: summary[k] for k in ("robot", "algo", "seed", "sim_contact", "env_steps",
                                    "wall_clock_s", "env_steps_per_s", "run_dir")}
     if args.evaluate:

@@ -3,25 +3,27 @@ PPO and SAC — success rate, goal error, task cost J and the compute each neede
 
 Rows, per robot:
 
-* **planner** ``<contact> + tvlqr`` for each planning contact model (``soft``, ``hard_noslip``,
-  ``hard_coulomb``). Sources, first that exists: (1) the validation study's CSV(s) under
-  ``results/`` (any ``*.csv`` outside ``results/rl`` with columns ``controller``,
-  ``sim_contact``, ``success``, ``final_goal_error_m`` and a robot and planning-contact column,
-  i.e. ``results/<robot>/study.csv`` of ``python -m validate study``; the ``hermite_simpson``
-  plans represent each contact model when the study has several schemes);
-  (2) plan files (``plans/*.npz`` or ``--plans``), replayed here with TVLQR through
-  ``validate.replay.replay`` on every simulator variant; (3) otherwise the row says
-  "not available". Compute = the plan's solve time (``meta["solve_time_s"]``) + the TVLQR
-  preparation (``mjd_transitionFD`` linearisation and Riccati sweep, the replay's
-  ``prepare_time_s``), wall-clock.
+* **planner** ``<contact>/hermite_simpson + tvlqr`` for each planning contact model (``soft``,
+  ``hard_noslip``, ``hard_coulomb``). The plan file is the validation study's
+  (``results/<robot>/study.csv`` → ``plan_file``, or ``results/<robot>/plans/``), else one of
+  ``--plans`` / ``plans/*.npz``. It is replayed here with TVLQR on every simulator variant by
+  :func:`validate.rl.rollout.plan_rollout` — the replay's set-up, not stopped at a fall, scored
+  by the same :func:`validate.rl.metrics.rl_metrics` as the policies — so success, final goal
+  error and J are the same quantities as in the RL rows. Without a loadable plan file the
+  study's CSV rows are used as they are (J = the plan's own cost, marked ``*``); with neither,
+  the row says "not available". Compute = the plan's solve time (``meta["solve_time_s"]``, or
+  the study's) + the TVLQR preparation (linearisation with ``mjd_transitionFD`` along the plan
+  and the Riccati sweep), wall-clock.
 * **PPO / SAC**: every finished run under ``results/rl/*/`` (``train.json`` with status
   ``done``), evaluated by ``rl eval`` (``eval.json`` in the run folder; evaluated here when
   missing). Compute = training wall-clock and env steps (one env step = 0.01 s simulated).
 
+Columns: success as in DESIGN.md (within 5 cm of the goal at t_f *and standing*: not fallen, a
+foot on the ground, base speed ≤ 0.25 m/s; the mujoco variant alone and all variants), "reached,
+hopping allowed" (within 5 cm at t_f and never fallen — a hopper that keeps hopping in place at
+the goal counts here but not as a success), mean final goal error, mean J, compute.
 Success rate and means are over all rollouts of the row: the simulator variants (× seeds for
-RL). J is the report's task cost over the task's horizon t_f (``validate.rl.metrics``), for
-planner rows computed from TVLQR replays of the study's plan files (deterministic: the same
-runs the study scored); when those files are missing, the plan's own cost is shown (marked ``*``).
+RL). J is the report's task cost over the task's horizon t_f (``validate.rl.metrics``).
 """
 from __future__ import annotations
 
@@ -39,7 +41,7 @@ PLANNER_CONTACTS = ("soft", "hard_noslip", "hard_coulomb")
 #: the scheme whose plans represent a contact model when the study has several
 PLANNER_SCHEME = "hermite_simpson"
 COLUMNS = ("robot", "method", "source", "compute_s", "compute", "env_steps", "n_rollouts",
-           "success_mujoco", "success_rate", "mean_goal_error_m", "mean_cost_J", "mean_effort")
+           "success_mujoco", "success_rate", "reach_rate", "mean_goal_error_m", "mean_cost_J", "mean_effort")
 _STUDY_NEEDS = {"controller", "sim_contact", "success", "final_goal_error_m"}
 
 
@@ -55,18 +57,34 @@ def _truthy(x) -> bool:
     return str(x).strip().lower() in ("1", "true", "yes")
 
 
+def _reached(r: dict):
+    """:func:`validate.rl.evaluate.reached` on a row from a CSV or a metrics dict (None: unknown)."""
+    err = _f(r.get("final_goal_error_m"))
+    if err is None:
+        return None
+    fell = r.get("fell_at_s")
+    stop = r.get("stop_reason")
+    if isinstance(fell, str):
+        fell = _f(fell)
+    if isinstance(stop, str) and stop.strip() in ("", "None"):
+        stop = None
+    if "fell_at_s" not in r and "stop_reason" not in r:
+        return None
+    return bool(err <= 0.05 and fell is None and stop is None)
+
+
 def _mean(values):
-    vals = [v for v in (_f(x) for x in values) if v is not None]
+    vals = [v for v in (_f(x) for x in values if x is not None) if v is not None]
     return float(np.mean(vals)) if vals else None
 
 
 # --------------------------------------------------------------------------- planner rows
 def study_rows(results: Path) -> list[dict]:
-    """Rows of every validation-study CSV under ``results`` (outside ``results/rl``)."""
+    """Rows of every validation-study CSV (``study*.csv``) under ``results`` (outside ``results/rl``)."""
     rows = []
     if not results.is_dir():
         return rows
-    for path in sorted(results.rglob("*.csv")):
+    for path in sorted(results.rglob("study*.csv")):
         if "rl" in path.relative_to(results).parts[:1]:
             continue
         try:
@@ -100,93 +118,85 @@ def _planner_row(robot, contact, replays: list[dict], source: str, solve_s, prep
             "env_steps": None, "n_rollouts": len(tv),
             "success_mujoco": _mean(_truthy(r["success"]) for r in mj) if mj else None,
             "success_rate": _mean(_truthy(r["success"]) for r in tv),
+            "reach_rate": _mean(_reached(r) for r in tv),
             "mean_goal_error_m": _mean(r.get("final_goal_error_m") for r in tv),
             "mean_cost_J": j, "cost_is_plan_cost": bool(star),
             "mean_effort": _mean(r.get("effort") for r in tv)}
 
 
-def _replay_costs(plan_file: str, robot: str, variants) -> dict:
-    """{sim_contact: J} of TVLQR replays of ``plan_file`` (the study's own plan), {} on failure."""
-    from validate.replay import ReplayError, load_plan, replay
-    from validate.rl.metrics import task_cost
+def _plan_file_from_study(robot: str, contact: str, rows: list[dict], results: Path,
+                          scheme: str = PLANNER_SCHEME) -> tuple[Path | None, list[dict], str]:
+    """(plan file or None, the study rows of that plan, label) for one robot and contact."""
+    mine = [r for r in rows if r.get("robot") == robot
+            and contact in (r.get("plan_contact"), r.get("contact"), r.get("planning_contact"))]
+    schemes = sorted({r.get("plan_scheme") or "" for r in mine})
+    pick = scheme if (scheme in schemes or not schemes) else schemes[0]
+    mine = [r for r in mine if (r.get("plan_scheme") or "") == pick] if schemes else []
+    label = f"{contact}/{pick}" if pick else contact
+    files = [r.get("plan_file") for r in mine if r.get("plan_file")]
+    cand = [Path(f) for f in files] + [results / robot / "plans" / f"{robot}_{contact}_{pick or scheme}.npz"]
+    for c in cand:
+        if c.is_file():
+            return c, mine, label
+    return None, mine, label
+
+
+def planner_row_from_plan(robot: str, label: str, path: Path, sim_contacts, solve_s=None) -> dict | None:
+    """TVLQR full-horizon replays of one plan on every variant (:func:`plan_rollout`)."""
+    from validate.replay import ReplayError, load_plan
+    from validate.rl.metrics import rl_metrics
+    from validate.rl.rollout import plan_rollout
 
     try:
-        plan = load_plan(plan_file, robot)
+        plan = load_plan(path, robot)
     except (ReplayError, ValueError, OSError):
-        return {}
-    out = {}
-    for v in variants:
-        res = replay(plan, "tvlqr", v)
-        out[v] = task_cost(res.sim_trajectory, robot, plan.meta.get("goal"))["cost_J"]
-    return out
+        return None
+    reps, prep = [], []
+    for v in sim_contacts:
+        traj, info = plan_rollout(plan, "tvlqr", v)
+        m = rl_metrics(traj, robot, plan.meta.get("goal"))
+        m.update(controller="tvlqr", sim_contact=v)
+        reps.append(m)
+        prep.append(info["prepare_time_s"])
+    solve = _f(plan.meta.get("solve_time_s")) if plan.meta.get("solve_time_s") is not None else solve_s
+    return _planner_row(robot, label, reps, f"plan {path.name} (TVLQR here)", solve, _mean(prep), None)
 
 
-def planner_rows_from_study(robot: str, rows: list[dict], scheme: str = PLANNER_SCHEME,
-                            replay_costs: bool = True) -> dict:
-    """{contact: row} from study CSV rows of ``robot`` (plans of ``scheme`` when the study has
-    them, else of its first scheme). With ``replay_costs`` J is computed from TVLQR replays of
-    the study's plan file; otherwise the plan's own cost is shown (marked ``*``)."""
+def planner_rows(robot: str, study: list[dict], results: Path, plan_files: list[Path],
+                 sim_contacts) -> dict:
+    """{contact: row}; see the module docstring for the sources, in order."""
     out = {}
     for contact in PLANNER_CONTACTS:
-        mine = [r for r in rows if r.get("robot") == robot
-                and contact in (r.get("plan_contact"), r.get("contact"), r.get("planning_contact"))]
-        if not mine:
-            continue
-        schemes = sorted({r.get("plan_scheme") or "" for r in mine})
-        pick = scheme if scheme in schemes else schemes[0]
-        mine = [r for r in mine if (r.get("plan_scheme") or "") == pick]
-        label = f"{contact}/{pick}" if pick else contact
-        ok = [r for r in mine if r.get("status", "ok") == "ok"]
-        if not ok:
-            status = next((r.get("solve_status") or r.get("status") for r in mine), "failed")
-            out[contact] = {"robot": robot, "method": f"planner {label} + tvlqr",
-                            "source": f"study: solve {status}", "compute": "solve failed",
-                            "compute_s": _f(mine[0].get("solve_time_s"))}
-            continue
-        tv = [r for r in ok if r.get("controller") == "tvlqr"]
-        if replay_costs and tv and tv[0].get("plan_file") and "cost_J" not in tv[0]:
-            costs = _replay_costs(tv[0]["plan_file"], robot, [r["sim_contact"] for r in tv])
-            for r in tv:
-                if r["sim_contact"] in costs:
-                    r["cost_J"] = costs[r["sim_contact"]]
-        solve = _mean(r.get("solve_time_s") for r in ok)
-        prep = _mean(r.get("prepare_time_s") for r in tv)
-        cost = _mean(r.get("plan_cost", r.get("cost")) for r in ok)
-        row = _planner_row(robot, label, ok, f"study {Path(ok[0]['_file']).parent.name}/"
-                           f"{Path(ok[0]['_file']).name}", solve, prep, cost)
-        if row:
+        path, rows, label = _plan_file_from_study(robot, contact, study, results)
+        if path is None:
+            for p in plan_files:
+                try:
+                    meta = _peek_meta(p)
+                except (OSError, ValueError, KeyError):
+                    continue
+                if meta.get("robot") == robot and meta.get("contact") == contact and meta.get("success", True):
+                    path, label = p, f"{contact}/{meta.get('scheme')}"
+                    break
+        ok = [r for r in rows if r.get("status", "ok") == "ok"]
+        solve = _mean(r.get("solve_time_s") for r in rows)
+        row = planner_row_from_plan(robot, label, path, sim_contacts, solve) if path is not None else None
+        if row is None and ok:
+            tv = [r for r in ok if r.get("controller") == "tvlqr"]
+            row = _planner_row(robot, label, ok, f"study CSV {Path(ok[0]['_file']).parent.name}",
+                               solve, _mean(r.get("prepare_time_s") for r in tv),
+                               _mean(r.get("plan_cost", r.get("cost")) for r in ok))
+        if row is None and rows:
+            status = next((r.get("solve_status") or r.get("status") for r in rows), "failed")
+            row = {"robot": robot, "method": f"planner {label} + tvlqr", "source": f"study: {status}",
+                   "compute": "solve failed", "compute_s": solve}
+        if row is not None:
             out[contact] = row
     return out
 
 
-def planner_rows_from_plans(robot: str, plan_files: list[Path], sim_contacts) -> dict:
-    """{contact: row} by replaying each plan of ``robot`` with TVLQR on every variant."""
-    from trajopt.trajectory import TrajectoryError
-    from validate.replay import load_plan, replay
-    from validate.rl.metrics import task_cost
-
-    out = {}
-    for path in plan_files:
-        try:
-            plan = load_plan(path)
-        except (TrajectoryError, ValueError):
-            continue
-        contact = plan.meta.get("contact")
-        if plan.meta.get("robot") != robot or contact not in PLANNER_CONTACTS or contact in out:
-            continue
-        if not plan.meta.get("success", False):
-            continue
-        reps = []
-        for variant in sim_contacts:
-            res = replay(plan, "tvlqr", variant, plan_name=str(path))
-            m = dict(res.metrics)
-            m.update(task_cost(res.sim_trajectory, robot, plan.meta.get("goal")))
-            reps.append(m)
-        row = _planner_row(robot, contact, reps, f"replayed {path.name}", _f(plan.meta.get("solve_time_s")),
-                           _mean(r.get("prepare_time_s") for r in reps), None)
-        if row:
-            out[contact] = row
-    return out
+def _peek_meta(path: Path) -> dict:
+    with np.load(path, allow_pickle=False) as data:
+        return json.loads(str(data["meta"]))
 
 
 # --------------------------------------------------------------------------- RL rows
@@ -228,6 +238,7 @@ def rl_row(run_dir: Path, evaluate_missing: bool = True, sim_contacts=None, seed
             "env_steps": steps, "n_rollouts": len(rows),
             "success_mujoco": _mean(bool(r["success"]) for r in mj) if mj else None,
             "success_rate": _mean(bool(r["success"]) for r in rows),
+            "reach_rate": _mean(_reached(r) for r in rows),
             "mean_goal_error_m": _mean(r["final_goal_error_m"] for r in rows),
             "mean_cost_J": _mean(r["cost_J"] for r in rows), "cost_is_plan_cost": False,
             "mean_effort": _mean(r.get("effort") for r in rows)}
@@ -236,7 +247,7 @@ def rl_row(run_dir: Path, evaluate_missing: bool = True, sim_contacts=None, seed
 # --------------------------------------------------------------------------- table
 def compare(results: str | Path = "results", rl_dir: str | Path | None = None,
             plans: list[str | Path] | None = None, robots=assets.ROBOTS, evaluate_missing: bool = True,
-            sim_contacts=None, replay_costs: bool = True) -> list[dict]:
+            sim_contacts=None) -> list[dict]:
     """All rows (dicts with :data:`COLUMNS`), robot by robot: planner rows then RL rows."""
     from envs.contact_variants import SIM_CONTACTS
 
@@ -248,11 +259,7 @@ def compare(results: str | Path = "results", rl_dir: str | Path | None = None,
     runs = rl_runs(rl_dir)
     rows = []
     for robot in robots:
-        found = planner_rows_from_study(robot, study, replay_costs=replay_costs)
-        missing = [c for c in PLANNER_CONTACTS if c not in found]
-        if missing and plan_files:
-            found.update({c: r for c, r in planner_rows_from_plans(robot, plan_files, variants).items()
-                          if c in missing})
+        found = planner_rows(robot, study, results, plan_files, variants)
         for contact in PLANNER_CONTACTS:
             rows.append(found.get(contact) or {
                 "robot": robot, "method": f"planner {contact} + tvlqr", "source": "not available",
@@ -278,8 +285,8 @@ def _fmt(x, spec="{:.3f}"):
 def markdown(rows: list[dict]) -> str:
     """The table as GitHub markdown."""
     head = ("| robot | method | compute | env steps | success (mujoco) | success (all variants) "
-            "| goal error (m) | cost J | source |")
-    lines = [head, "|" + "---|" * 9]
+            "| reached, hopping allowed | goal error (m) | cost J | source |")
+    lines = [head, "|" + "---|" * 10]
     for r in rows:
         j = _fmt(r.get("mean_cost_J"), "{:.2f}") + ("*" if r.get("cost_is_plan_cost") else "")
         steps = r.get("env_steps")
@@ -287,6 +294,7 @@ def markdown(rows: list[dict]) -> str:
             f"| {r['robot']} | {r['method']} | {r.get('compute', '—')} | "
             f"{'—' if steps is None else f'{int(steps):,}'} | "
             f"{_fmt(r.get('success_mujoco'), '{:.0%}')} | {_fmt(r.get('success_rate'), '{:.0%}')} | "
+            f"{_fmt(r.get('reach_rate'), '{:.0%}')} | "
             f"{_fmt(r.get('mean_goal_error_m'))} | {j} | {r.get('source', '')} |")
     return "\n".join(lines) + "\n"
 

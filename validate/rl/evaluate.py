@@ -32,11 +32,22 @@ def _finite_mean(values):
     return float(np.mean(vals)) if vals else None
 
 
+def reached(row: dict) -> bool:
+    """Within 5 cm of the goal at the end and never fallen — ``success`` without its "standing
+    still" part (foot on the ground, base speed ≤ 0.25 m/s): a robot hopping in place at the goal
+    has reached it but does not succeed."""
+    from validate.metrics import SUCCESS_RADIUS_M
+
+    return bool(row["final_goal_error_m"] <= SUCCESS_RADIUS_M and row.get("fell_at_s") is None
+                and row.get("stop_reason") in (None, ""))
+
+
 def aggregate(rows: list[dict]) -> dict:
-    """Success rate, mean and median goal error, mean J / effort / return, fall rate, n."""
+    """Success rate, reach rate (:func:`reached`), mean and median goal error, mean J / effort / return, fall rate, n."""
     if not rows:
         return {"n": 0}
     out = {"n": len(rows), "success_rate": float(np.mean([bool(r["success"]) for r in rows])),
+           "reach_rate": float(np.mean([reached(r) for r in rows])),
            "fell_rate": float(np.mean([r.get("fell_at_s") is not None for r in rows])),
            "median_goal_error_m": float(np.median([r["final_goal_error_m"] for r in rows]))}
     for key in MEAN_KEYS:

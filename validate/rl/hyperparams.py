@@ -37,15 +37,18 @@ listed in ``validate/rl/README.md``):
   linearisation keeps the hopper standing with Gaussian control noise of σ = 0.05 but falls
   within 0.3–4.5 s at σ = 0.135 (the zoo's −2): with that much noise no policy can learn to
   stand (measured: the learned σ stayed at 0.12 after 1.6M steps).
-* **Action repeat 2 for PPO, 4 for SAC** (50 Hz / 25 Hz decisions; the env steps at 100 Hz):
-  fewer decisions per simulated second; the stance LQR still stabilises with 40 ms holds.
-* **Episodes of 5 s** (the registration's 500 steps), PPO ``gamma`` 0.995 per 20 ms decision
-  (4 s look-ahead), SAC 0.98 per 40 ms (2 s).
-* **PPO ``n_envs`` 8, ``n_steps`` 256, ``batch_size`` 256, ``n_epochs`` 10, learning rate
-  3e-4** instead of 1 / 512 / 32 / 5 / 9.8e-5: the envs step at ~40k steps/s, so PPO is bound by
-  the network; 8 envs in one ``DummyVecEnv`` batch the forward passes (2.9k env steps/s
-  against 0.8k for the zoo's single env and batch 32, one thread); with the zoo's learning rate
-  and 5 epochs the policy had not learned to stand after 1M steps.
+* **Action repeat 4** (25 Hz decisions; the env steps at 100 Hz): fewer decisions per simulated
+  second, a shorter credit-assignment chain; the stance LQR still stabilises with 40 ms holds.
+  (PPO with repeat 2 and 8 envs — run ``r6`` in the README — hopped but never stood at the goal
+  in 4M decisions; with repeat 4 and 16 envs it stood up within 2M env steps.)
+* **Episodes of 5 s** (the registration's 500 env steps), ``gamma`` 0.99 per PPO decision
+  (4 s look-ahead), 0.98 for SAC.
+* **PPO ``n_envs`` 16, ``n_steps`` 256, ``batch_size`` 512, ``n_epochs`` 10, learning rate
+  3e-4 decaying linearly to 0** instead of 1 / 512 / 32 / 5 / 9.8e-5: the envs step at ~40k
+  steps/s, so PPO is bound by the network; many envs in one ``DummyVecEnv`` batch the forward
+  passes (8 envs: 2.9k env steps/s against 0.8k for the zoo's single env and batch 32, one
+  thread); with the zoo's learning rate and 5 epochs the policy had not learned to stand after
+  1M steps; a constant 3e-4 made the periodic evaluations swing (goal error 0.01 ↔ 0.8 m).
 * **Observation normalisation** (VecNormalize, statistics saved with the model, frozen at
   evaluation); **no reward normalisation**: the first random episodes flail on the ground at a
   cost of ~1e3 per second, and the running return variance keeps that scale long after
@@ -81,9 +84,9 @@ _PPO_POLICY = dict(log_std_init=-3.0, ortho_init=False, activation_fn="relu",
 #: our settings per algorithm (the zoo's, with the changes of the module docstring)
 DEFAULTS = {
     "ppo": {**copy.deepcopy(PPO_ZOO_HOPPER),
-            "n_envs": 8, "n_steps": 256, "batch_size": 256, "n_epochs": 10, "learning_rate": 3e-4,
-            "gamma": 0.995, "gae_lambda": 0.95, "ent_coef": 0.0, "policy_kwargs": _PPO_POLICY,
-            "n_timesteps": 4_000_000},
+            "n_envs": 16, "n_steps": 256, "batch_size": 512, "n_epochs": 10,
+            "learning_rate": "lin_3e-4", "gamma": 0.99, "gae_lambda": 0.95, "ent_coef": 0.0,
+            "policy_kwargs": _PPO_POLICY, "n_timesteps": 3_000_000},
     "sac": {**copy.deepcopy(SAC_ZOO_HOPPER), "learning_starts": 5000, "gamma": 0.98,
             "target_entropy": -4.0, "n_timesteps": 300_000},
 }
@@ -91,7 +94,7 @@ DEFAULTS = {
 #: wrapper / episode settings per algorithm (``validate.rl.wrappers.make_env``); ``goal_range``
 #: is a multiple of the task goal (see :func:`hyperparams`)
 ENV_DEFAULTS = {
-    "ppo": dict(max_episode_steps=500, action_repeat=2, normalize_obs=True, normalize_reward=False,
+    "ppo": dict(max_episode_steps=500, action_repeat=4, normalize_obs=True, normalize_reward=False,
                 goal_range=(0.0, 1.2), goal_curriculum=None, respawn_on_fall=True),
     "sac": dict(max_episode_steps=500, action_repeat=4, normalize_obs=True, normalize_reward=False,
                 goal_range=(0.0, 1.2), goal_curriculum=None, respawn_on_fall=True),

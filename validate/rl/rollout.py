@@ -96,3 +96,68 @@ def rollout(policy, robot: str, sim_contact: str = "mujoco", seed: int = 0,
     traj = rec.trajectory(fell_at_s=fell_s, env_return=total, horizon_s=horizon,
                           mujoco_warnings=env.mujoco_warnings() - warnings0, **stop)
     return traj, {"env_return": total, "fell_at_s": fell_s, "steps": len(rec) - 1}
+
+
+def plan_rollout(plan, controller: str = "tvlqr", sim_contact: str = "mujoco",
+                 controller_options: dict | None = None):
+    """A plan replayed with one of validate's controllers, scored like a policy rollout.
+
+    The set-up is :func:`validate.replay.replay`'s (``validate.sim.make_env``: 2 ms steps, no
+    reset noise, start at the plan's first state, reference sampled at the step times by the
+    plan's own interpolant, controller output clipped and held for one step), but the run is
+    not stopped at a divergence or a fall — only NaN states and MuJoCo warnings stop it — so
+    that, as for :func:`rollout`, the cost J covers the plan's whole horizon; a fall marks the
+    run as stopped there (``meta``), which makes ``success`` False as in a replay.
+
+    Returns ``(trajectory, info)`` with ``info["prepare_time_s"]`` (the controller's offline
+    work: for TVLQR the linearisation along the plan and the Riccati sweep) and ``fell_at_s``.
+    """
+    import time
+
+    from validate.controllers import get_controller
+    from validate.replay import check_plan
+    from validate.sim import Recorder, make_env
+
+    robot = check_plan(plan)
+    env = make_env(robot, sim_contact, goal=plan.meta.get("goal"))
+    ctrl = get_controller(controller, **(controller_options or {}))
+    dt = env.dt
+    n = int(math.floor(plan.duration / dt + 1e-9))
+    t = plan.t[0] + np.arange(n + 1) * dt
+    qr, vr, ur = plan.sample(t)
+    X_ref = np.concatenate((qr, vr), axis=1)
+    lo, hi = env.model.actuator_ctrlrange.T.copy()
+    t0 = time.perf_counter()
+    ctrl.prepare(plan, env, t[:n], X_ref[:n], ur[:n])
+    prepare_s = time.perf_counter() - t0
+    env.reset(seed=0)
+    env.set_state(plan.q[0], plan.v[0])
+    rec = Recorder(env, meta={"controller": controller})
+    rec.start(float(t[0]))
+    warnings0 = env.mujoco_warnings()
+    fell, stop_reason, stop_k = None, None, None
+    for k in range(n):
+        x = np.concatenate((env.data.qpos, env.data.qvel))
+        u = np.clip(ctrl.control(k, x), lo, hi)
+        if not np.all(np.isfinite(u)):
+            stop_reason, stop_k = "nan", k
+            break
+        env.step(u)
+        if env.mujoco_warnings() > warnings0:
+            stop_reason, stop_k = "mujoco_warning", k + 1
+            break
+        if not (np.all(np.isfinite(env.data.qpos)) and np.all(np.isfinite(env.data.qvel))):
+            stop_reason, stop_k = "nan", k + 1
+            break
+        rec.step(u)
+        if fell is None and env.fallen():
+            fell = k + 1
+    if stop_reason is None and fell is not None:
+        stop_reason, stop_k = "fallen", fell
+    stop = {"stopped": stop_reason is not None, "stop_reason": stop_reason,
+            "stop_time_s": None if stop_k is None else float(t[0] + stop_k * dt)}
+    fell_s = None if fell is None else float(t[0] + fell * dt)
+    traj = rec.trajectory(fell_at_s=fell_s, horizon_s=plan.duration, plan_contact=plan.meta.get("contact"),
+                          plan_scheme=plan.meta.get("scheme"),
+                          mujoco_warnings=env.mujoco_warnings() - warnings0, **stop)
+    return traj, {"prepare_time_s": prepare_s, "fell_at_s": fell_s, "steps": len(rec) - 1}

@@ -59,6 +59,14 @@ def _activation(name):
     return table[name]
 
 
+def schedule(value):
+    """``"lin_<v>"`` → SB3 schedule decaying linearly from v to 0; numbers unchanged."""
+    if isinstance(value, str) and value.startswith("lin_"):
+        v = float(value[4:])
+        return lambda progress_remaining: progress_remaining * v
+    return value
+
+
 def default_run_dir(robot: str, algo: str, seed: int) -> Path:
     return Path(RESULTS_DIR) / f"{robot}_{algo}_s{seed}"
 
@@ -198,7 +206,7 @@ def train(robot: str, algo: str, timesteps: int | None = None, seed: int = 0,
           n_envs: int | None = None, overrides: dict | None = None, env_overrides: dict | None = None,
           log_every_s: float = 30.0, progress_bar: bool = False, checkpoint_every: int | None = None,
           eval_every: int | None = None, eval_seeds: int = 3, max_minutes: float | None = None,
-          stream=None) -> dict:
+          init_from: str | Path | None = None, stream=None) -> dict:
     """Train ``algo`` on ``robot`` for ``timesteps`` agent steps (SB3's ``total_timesteps``: policy
     decisions; each is ``action_repeat`` env steps of 0.01 s, ``train.json`` records both);
     return the run summary (``train.json``).
@@ -209,7 +217,11 @@ def train(robot: str, algo: str, timesteps: int | None = None, seed: int = 0,
     logged to ``evals.csv`` and the best model kept. Checkpoints every ``checkpoint_every``
     agent steps (default: every 10 % of the run, off below 50k). ``max_minutes``: stop early (and
     save as usual) when the training wall-clock exceeds it; ``train.json`` then says
-    ``stopped_by = "wall_clock_budget"`` and ``env_steps`` is what was reached.
+    ``stopped_by = "wall_clock_budget"`` and ``env_steps`` is what was reached. ``init_from``: a
+    model ``.zip`` (final, best or checkpoint) of an earlier run to continue from, with its
+    VecNormalize statistics; ``train.json`` records it under ``parent`` (the steps the parent had
+    trained; its wall-clock up to that checkpoint is in the parent's ``evals.csv``).
+    ``learning_rate`` / ``clip_range`` may be ``"lin_<v>"`` (linear decay to 0, the zoo's notation).
     """
     import torch
 
@@ -256,6 +268,26 @@ def train(robot: str, algo: str, timesteps: int | None = None, seed: int = 0,
     _write_json(run_dir / RUN_FILE, info)
 
     set_random_seed(seed)
+    init_path = init_vec = None
+    if init_from is not None:
+        from validate.rl.policy import vecnormalize_path
+
+        init_path = Path(init_from)
+        if not init_path.is_file():
+            raise ValueError(f"--init-from {str(init_path)!r} is not a model file")
+        parent = init_path.parent.parent if init_path.parent.name == "checkpoints" else init_path.parent
+        init_vec = vecnormalize_path(parent, init_path, init_path.name == MODEL_FILE)
+        info["init_from"] = str(init_path)
+        try:
+            pinfo = json.loads((parent / RUN_FILE).read_text())
+            steps_done = int(init_path.stem.split("_")[-2]) if init_path.stem.endswith("_steps") \
+                else int(pinfo.get("agent_steps", 0))
+            info["parent"] = {"run": str(parent), "agent_steps": steps_done,
+                              "env_steps": steps_done * int(pinfo["env"]["action_repeat"]),
+                              "wall_clock_s_total": pinfo.get("wall_clock_s")}
+        except (OSError, ValueError, KeyError):
+            info["parent"] = {"run": str(parent)}
+        _write_json(run_dir / RUN_FILE, info)
     curriculum = None
     goal_range = env_cfg.get("goal_range")
     if goal_range is not None and env_cfg.get("goal_curriculum") is not None:
@@ -267,15 +299,27 @@ def train(robot: str, algo: str, timesteps: int | None = None, seed: int = 0,
                       respawn_on_fall=bool(env_cfg.get("respawn_on_fall", False)))
     venv = make_vec_env(lambda: make_env(robot, sim_contact, train=True, **wrapper_kw), n_envs=n,
                         seed=seed, monitor_dir=str(run_dir / "monitor"), vec_env_cls=DummyVecEnv)
-    if env_cfg["normalize_obs"] or env_cfg["normalize_reward"]:
+    if init_from is not None and (env_cfg["normalize_obs"] or env_cfg["normalize_reward"]):
+        venv = VecNormalize.load(str(init_vec), venv)  # the parent's statistics, still updated
+        venv.training = True
+    elif env_cfg["normalize_obs"] or env_cfg["normalize_reward"]:
         venv = VecNormalize(venv, norm_obs=bool(env_cfg["normalize_obs"]),
                             norm_reward=bool(env_cfg["normalize_reward"]), gamma=hp.get("gamma", 0.99))
     kwargs = dict(hp)
+    for key in ("learning_rate", "clip_range"):
+        if key in kwargs:
+            kwargs[key] = schedule(kwargs[key])
     pk = dict(kwargs.pop("policy_kwargs", {}))
     if "activation_fn" in pk:
         pk["activation_fn"] = _activation(pk["activation_fn"])
-    model = algo_class(algo)("MlpPolicy", venv, seed=seed, device="cpu", verbose=0,
-                             policy_kwargs=pk, **kwargs)
+    if init_from is None:
+        model = algo_class(algo)("MlpPolicy", venv, seed=seed, device="cpu", verbose=0,
+                                 policy_kwargs=pk, **kwargs)
+    else:
+        model = algo_class(algo).load(str(init_path), env=venv, device="cpu",
+                                      custom_objects={k: v for k, v in kwargs.items()
+                                                      if k in ("learning_rate", "clip_range", "ent_coef")})
+        model.set_random_seed(seed)
     model.set_logger(configure(str(run_dir), ["csv"]))
     callbacks = _callbacks(run_dir, robot, sim_contact, total, n, log_every_s, checkpoint_every,
                            eval_every, eval_seeds, env_cfg["action_repeat"], stream, curriculum,
