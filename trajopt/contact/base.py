@@ -80,6 +80,20 @@ class HardContact(ContactModel):
         """(λ_n / W, [λ_t / W per tangential axis]) of contact c."""
         raise NotImplementedError
 
+    def set_tangential(self, z, base: int, i: int, ft: float) -> None:
+        """Write the variables of tangential axis i of the contact starting at z[base] that
+        give the scaled friction force ft (numeric; used for warm starts)."""
+        raise NotImplementedError
+
+    def variables_from_forces(self, F):
+        z = np.zeros(self.n_vars)
+        for c in range(self.nc):
+            base = c * self.per_contact
+            z[base] = max(F[c, 2], 0.0) / self.W
+            for i, axis in enumerate(self.axes):
+                self.set_tangential(z, base, i, F[c, axis] / self.W)
+        return z
+
     def forces(self, q, v, z):
         out = []
         for c in range(self.nc):

@@ -33,16 +33,10 @@ class HardCoulomb(HardContact):
         triples = [(z[base + 1 + 3 * i], z[base + 2 + 3 * i], z[base + 3 + 3 * i]) for i in range(len(self.axes))]
         return z[base], triples
 
-    def variables_from_forces(self, F):
+    def set_tangential(self, z, base, i, ft):
         """λ_t split into its positive and negative parts; γ left at 0 (no sliding guessed)."""
-        z = np.zeros(self.n_vars)
-        for c in range(self.nc):
-            base = c * self.per_contact
-            z[base] = max(F[c, 2], 0.0) / self.W
-            for i, axis in enumerate(self.axes):
-                z[base + 1 + 3 * i] = max(F[c, axis], 0.0) / self.W
-                z[base + 2 + 3 * i] = max(-F[c, axis], 0.0) / self.W
-        return z
+        z[base + 1 + 3 * i] = max(ft, 0.0)
+        z[base + 2 + 3 * i] = max(-ft, 0.0)
 
     def normal_and_tangential(self, z, c):
         ln, triples = self._split(z, c)

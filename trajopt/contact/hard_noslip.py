@@ -35,14 +35,8 @@ class HardNoSlip(HardContact):
 
     normal_and_tangential = _split
 
-    def variables_from_forces(self, F):
-        z = np.zeros(self.n_vars)
-        for c in range(self.nc):
-            base = c * self.per_contact
-            z[base] = max(F[c, 2], 0.0) / self.W
-            for i, axis in enumerate(self.axes):
-                z[base + 1 + i] = F[c, axis] / self.W
-        return z
+    def set_tangential(self, z, base, i, ft):
+        z[base + 1 + i] = ft
 
     def inequalities(self, q, v, z):
         gaps, _ = self.gap_and_velocity(q, v)

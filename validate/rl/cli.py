@@ -25,18 +25,10 @@ from pathlib import Path
 
 import assets
 from envs.contact_variants import SIM_CONTACTS
+from trajopt.cli_types import EXIT_OK, EXIT_USAGE, UsageError
+from trajopt.cli_types import Parser as _Parser
+from trajopt.cli_types import positive as _pos_float
 from validate.rl import ALGOS
-
-EXIT_OK, EXIT_USAGE = 0, 2
-
-
-class UsageError(ValueError):
-    """Bad input: one line, exit code 2."""
-
-
-class _Parser(argparse.ArgumentParser):
-    def error(self, message):
-        raise UsageError(message)
 
 
 def _pos_int(text: str) -> int:
@@ -53,16 +45,6 @@ def _nonneg_int(text: str) -> int:
     if text == "0":
         return 0
     return _pos_int(text)
-
-
-def _pos_float(text: str) -> float:
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-    if not (math.isfinite(v) and v > 0):
-        raise argparse.ArgumentTypeError(f"must be a positive number, got {text}")
-    return v
 
 
 def _variants(text: str) -> list[str]:
