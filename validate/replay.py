@@ -35,7 +35,7 @@ import envs
 from trajopt.trajectory import Trajectory, TrajectoryError
 from validate import metrics as M
 from validate.controllers import CONTROLLERS, get_controller
-from validate.sim import Recorder, make_env
+from validate.sim import Recorder, checked_step, make_env
 
 
 class ReplayError(ValueError):
@@ -133,12 +133,9 @@ def replay(plan: Trajectory, controller: str = "open_loop", sim_contact: str = "
         if not np.all(np.isfinite(u)):
             stop_reason, stop_k = "nan", k
             break
-        env.step(u)
-        if env.mujoco_warnings() > warnings0:
-            stop_reason, stop_k = "mujoco_warning", k + 1
-            break
-        if not (np.all(np.isfinite(env.data.qpos)) and np.all(np.isfinite(env.data.qvel))):
-            stop_reason, stop_k = "nan", k + 1
+        _, reason = checked_step(env, u, warnings0)
+        if reason is not None:
+            stop_reason, stop_k = reason, k + 1
             break
         rec.step(u)
         if env.fallen():

@@ -65,6 +65,17 @@ def set_substeps(env, n: int) -> None:
     env._nphys = env.frame_skip * int(n)
 
 
+def checked_step(env, u, warnings0: int):
+    """One ``env.step(u)``; returns (its outputs, stop reason or None): ``mujoco_warning`` when
+    MuJoCo raised a warning since the count ``warnings0``, ``nan`` when the state is not finite."""
+    out = env.step(u)
+    if env.mujoco_warnings() > warnings0:
+        return out, "mujoco_warning"
+    if not (np.all(np.isfinite(env.data.qpos)) and np.all(np.isfinite(env.data.qvel))):
+        return out, "nan"
+    return out, None
+
+
 def state(env) -> np.ndarray:
     """(2 nv,) current (qpos, qvel)."""
     return np.concatenate((env.data.qpos, env.data.qvel))

@@ -50,7 +50,7 @@ def rollout(policy, robot: str, sim_contact: str = "mujoco", seed: int = 0,
     ``env_return``, ``horizon_s``) and ``info`` with the env's return (sum of the rewards: the
     negated running cost and effort at the env's own quadrature), ``fell_at_s`` and ``steps``.
     """
-    from validate.sim import Recorder
+    from validate.sim import Recorder, checked_step
 
     if env is None:
         env = make_eval_env(robot, sim_contact, goal=goal, reset_noise_scale=reset_noise_scale,
@@ -75,12 +75,9 @@ def rollout(policy, robot: str, sim_contact: str = "mujoco", seed: int = 0,
             if not np.all(np.isfinite(ctrl)):
                 stop_reason, stop_k = "nan", k
                 break
-        obs, reward, _, _, info = env.step(ctrl)
-        if env.mujoco_warnings() > warnings0:
-            stop_reason, stop_k = "mujoco_warning", k + 1
-            break
-        if not (np.all(np.isfinite(env.data.qpos)) and np.all(np.isfinite(env.data.qvel))):
-            stop_reason, stop_k = "nan", k + 1
+        (obs, reward, _, _, info), reason = checked_step(env, ctrl, warnings0)
+        if reason is not None:
+            stop_reason, stop_k = reason, k + 1
             break
         total += reward
         rec.step(ctrl)
@@ -116,7 +113,7 @@ def plan_rollout(plan, controller: str = "tvlqr", sim_contact: str = "mujoco",
 
     from validate.controllers import get_controller
     from validate.replay import check_plan
-    from validate.sim import Recorder, make_env
+    from validate.sim import Recorder, checked_step, make_env
 
     robot = check_plan(plan)
     env = make_env(robot, sim_contact, goal=plan.meta.get("goal"))
@@ -142,12 +139,9 @@ def plan_rollout(plan, controller: str = "tvlqr", sim_contact: str = "mujoco",
         if not np.all(np.isfinite(u)):
             stop_reason, stop_k = "nan", k
             break
-        env.step(u)
-        if env.mujoco_warnings() > warnings0:
-            stop_reason, stop_k = "mujoco_warning", k + 1
-            break
-        if not (np.all(np.isfinite(env.data.qpos)) and np.all(np.isfinite(env.data.qvel))):
-            stop_reason, stop_k = "nan", k + 1
+        _, reason = checked_step(env, u, warnings0)
+        if reason is not None:
+            stop_reason, stop_k = reason, k + 1
             break
         rec.step(u)
         if fell is None and env.fallen():
