@@ -71,6 +71,16 @@ def default_run_dir(robot: str, algo: str, seed: int) -> Path:
     return Path(RESULTS_DIR) / f"{robot}_{algo}_s{seed}"
 
 
+def _command_line() -> str:
+    """How this process was started, as typed (``python -m validate rl train ...``)."""
+    argv = list(sys.argv)
+    if argv and argv[0].endswith(os.path.join("validate", "__main__.py")):
+        argv = ["-m", "validate", *argv[1:]]
+    elif argv and argv[0].endswith(os.path.join("validate", "rl", "cli.py")):
+        argv = ["-m", "validate.rl.cli", *argv[1:]]
+    return " ".join(["python", *argv])
+
+
 def _write_json(path: Path, data: dict) -> None:
     tmp = path.with_name(f".{path.name}.tmp")
     tmp.write_text(json.dumps(data, indent=2, sort_keys=True, default=float) + "\n")
@@ -260,7 +270,7 @@ def train(robot: str, algo: str, timesteps: int | None = None, seed: int = 0,
         "timesteps": total, "n_envs": n, "hyperparams": hp, "env": env_cfg,
         "normalize_obs": bool(env_cfg["normalize_obs"]),
         "status": "running", "started_at": time.strftime("%Y-%m-%dT%H:%M:%S"),
-        "command": " ".join([os.path.basename(sys.executable), *sys.argv]),
+        "command": _command_line(),
         "versions": {"stable_baselines3": stable_baselines3.__version__, "torch": torch.__version__,
                      "mujoco": mujoco.__version__, "python": platform.python_version()},
         "cpu_count": os.cpu_count(), "torch_threads": torch.get_num_threads(),
