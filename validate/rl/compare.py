@@ -16,7 +16,9 @@ Rows, per robot:
   and the Riccati sweep), wall-clock.
 * **PPO / SAC**: every finished run under ``results/rl/*/`` (``train.json`` with status
   ``done``), evaluated by ``rl eval`` (``eval.json`` in the run folder; evaluated here when
-  missing). Compute = training wall-clock and env steps (one env step = 0.01 s simulated).
+  missing). Compute = training wall-clock and env steps (one env step = 0.01 s simulated); a run
+  that continues another (``--init-from``) is shown with both runs' compute added, and the run
+  it continues is not shown on its own.
 
 Columns: success as in DESIGN.md (within 5 cm of the goal at t_f *and standing*: not fallen, a
 foot on the ground, base speed ≤ 0.25 m/s; the mujoco variant alone and all variants), "reached,
@@ -232,7 +234,16 @@ def rl_row(run_dir: Path, evaluate_missing: bool = True, sim_contacts=None, seed
     mj = [r for r in rows if r["sim_contact"] == "mujoco"]
     wall = _f(info.get("wall_clock_s"))
     steps = info.get("env_steps")
-    return {"robot": info["robot"], "method": info["algo"].upper(), "source": run_dir.name,
+    source = run_dir.name
+    parent = info.get("parent") or {}
+    if parent.get("run") and wall is not None and steps is not None:
+        # a continuation: count the parent's training too
+        pwall = _f(parent.get("wall_clock_s_total"))
+        if pwall is not None and parent.get("env_steps") is not None:
+            wall += pwall
+            steps += int(parent["env_steps"])
+            source += f" (continues {Path(parent['run']).name})"
+    return {"robot": info["robot"], "method": info["algo"].upper(), "source": source,
             "compute_s": wall,
             "compute": f"training {wall / 60:.1f} min" if wall is not None else "n/a",
             "env_steps": steps, "n_rollouts": len(rows),
@@ -241,7 +252,21 @@ def rl_row(run_dir: Path, evaluate_missing: bool = True, sim_contacts=None, seed
             "reach_rate": _mean(_reached(r) for r in rows),
             "mean_goal_error_m": _mean(r["final_goal_error_m"] for r in rows),
             "mean_cost_J": _mean(r["cost_J"] for r in rows), "cost_is_plan_cost": False,
-            "mean_effort": _mean(r.get("effort") for r in rows)}
+            "mean_effort": _mean(r.get("effort") for r in rows),
+            "horizon_s": res.get("horizon_s")}
+
+
+def superseded(runs: list[Path]) -> set[Path]:
+    """Runs that another run continues (``--init-from`` one of their models): shown through it."""
+    out = set()
+    for run in runs:
+        try:
+            parent = (json.loads((run / "train.json").read_text()).get("parent") or {}).get("run")
+        except (OSError, ValueError):
+            continue
+        if parent:
+            out.update(r for r in runs if r.resolve() == Path(parent).resolve())
+    return out
 
 
 # --------------------------------------------------------------------------- table
@@ -257,6 +282,8 @@ def compare(results: str | Path = "results", rl_dir: str | Path | None = None,
     study = study_rows(results)
     plan_files = [Path(p) for p in plans] if plans is not None else sorted(Path("plans").glob("*.npz"))
     runs = rl_runs(rl_dir)
+    hidden = superseded(runs)
+    runs = [r for r in runs if r not in hidden]
     rows = []
     for robot in robots:
         found = planner_rows(robot, study, results, plan_files, variants)
