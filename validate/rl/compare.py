@@ -43,7 +43,7 @@ PLANNER_CONTACTS = ("soft", "hard_noslip", "hard_coulomb")
 #: the scheme whose plans represent a contact model when the study has several
 PLANNER_SCHEME = "hermite_simpson"
 COLUMNS = ("robot", "method", "source", "compute_s", "compute", "env_steps", "n_rollouts",
-           "success_mujoco", "success_rate", "reach_rate", "mean_goal_error_m", "mean_cost_J", "mean_effort")
+           "success_mujoco", "success_rate", "reach_mujoco", "reach_rate", "goal_error_mujoco_m", "cost_J_mujoco", "mean_goal_error_m", "mean_cost_J", "mean_effort")
 _STUDY_NEEDS = {"controller", "sim_contact", "success", "final_goal_error_m"}
 
 
@@ -121,6 +121,9 @@ def _planner_row(robot, contact, replays: list[dict], source: str, solve_s, prep
             "success_mujoco": _mean(_truthy(r["success"]) for r in mj) if mj else None,
             "success_rate": _mean(_truthy(r["success"]) for r in tv),
             "reach_rate": _mean(_reached(r) for r in tv),
+            "reach_mujoco": _mean(_reached(r) for r in mj) if mj else None,
+            "goal_error_mujoco_m": _mean(r.get("final_goal_error_m") for r in mj),
+            "cost_J_mujoco": _mean(r.get("cost_J") for r in mj),
             "mean_goal_error_m": _mean(r.get("final_goal_error_m") for r in tv),
             "mean_cost_J": j, "cost_is_plan_cost": bool(star),
             "mean_effort": _mean(r.get("effort") for r in tv)}
@@ -250,6 +253,9 @@ def rl_row(run_dir: Path, evaluate_missing: bool = True, sim_contacts=None, seed
             "success_mujoco": _mean(bool(r["success"]) for r in mj) if mj else None,
             "success_rate": _mean(bool(r["success"]) for r in rows),
             "reach_rate": _mean(_reached(r) for r in rows),
+            "reach_mujoco": _mean(_reached(r) for r in mj) if mj else None,
+            "goal_error_mujoco_m": _mean(r["final_goal_error_m"] for r in mj),
+            "cost_J_mujoco": _mean(r["cost_J"] for r in mj),
             "mean_goal_error_m": _mean(r["final_goal_error_m"] for r in rows),
             "mean_cost_J": _mean(r["cost_J"] for r in rows), "cost_is_plan_cost": False,
             "mean_effort": _mean(r.get("effort") for r in rows),
@@ -310,19 +316,22 @@ def _fmt(x, spec="{:.3f}"):
 
 
 def markdown(rows: list[dict]) -> str:
-    """The table as GitHub markdown."""
-    head = ("| robot | method | compute | env steps | success (mujoco) | success (all variants) "
-            "| reached, hopping allowed | goal error (m) | cost J | source |")
-    lines = [head, "|" + "---|" * 10]
+    """The table as GitHub markdown (pairs are "mujoco variant / all variants")."""
+    head = ("| robot | method | compute | env steps | success mujoco / all | reached (hopping allowed) "
+            "mujoco / all | goal error (m) mujoco / all | cost J mujoco / all | source |")
+    lines = [head, "|" + "---|" * 9]
     for r in rows:
-        j = _fmt(r.get("mean_cost_J"), "{:.2f}") + ("*" if r.get("cost_is_plan_cost") else "")
+        star = "*" if r.get("cost_is_plan_cost") else ""
         steps = r.get("env_steps")
+        reach_mj = r.get("reach_mujoco")
         lines.append(
             f"| {r['robot']} | {r['method']} | {r.get('compute', '—')} | "
             f"{'—' if steps is None else f'{int(steps):,}'} | "
-            f"{_fmt(r.get('success_mujoco'), '{:.0%}')} | {_fmt(r.get('success_rate'), '{:.0%}')} | "
-            f"{_fmt(r.get('reach_rate'), '{:.0%}')} | "
-            f"{_fmt(r.get('mean_goal_error_m'))} | {j} | {r.get('source', '')} |")
+            f"{_fmt(r.get('success_mujoco'), '{:.0%}')} / {_fmt(r.get('success_rate'), '{:.0%}')} | "
+            f"{_fmt(reach_mj, '{:.0%}')} / {_fmt(r.get('reach_rate'), '{:.0%}')} | "
+            f"{_fmt(r.get('goal_error_mujoco_m'))} / {_fmt(r.get('mean_goal_error_m'))} | "
+            f"{_fmt(r.get('cost_J_mujoco'), '{:.1f}')} / {_fmt(r.get('mean_cost_J'), '{:.1f}')}{star} | "
+            f"{r.get('source', '')} |")
     return "\n".join(lines) + "\n"
 
 

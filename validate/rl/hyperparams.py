@@ -23,12 +23,12 @@ listed in ``validate/rl/README.md``):
 * **No termination on a fall, and a restart instead** (``validate.rl.wrappers``): the env's
   reward is a pure cost (≤ 0), so with termination falling at once is optimal (zero action:
   fall after 1.4 s, return −17; random actions: 0.15 s, −2.5). Without termination every PPO
-  and SAC run we tried (1–2M env steps) learned to *dive*: fall forward onto the goal and lie
+  run we tried (0.4–2M env steps) learned to *dive*: fall forward onto the goal and lie
   there (goal error 4–10 cm, but fallen) — lying costs only the height error,
   10·(0.52 − 0.09)² ≈ 2 per second, far less than standing 1 m away (10 per second).
   ``respawn_on_fall`` keeps the fixed horizon and the env's reward but puts a fallen robot
   back at the start, so a fall costs what the start costs; with it PPO hopped forward without
-  falling within 600k steps.
+  falling within 600k decisions (1.2M env steps).
 * **Training goals** drawn uniformly from ``[0, 1.2 × task goal]`` per axis (``goal_range``,
   the env's own goal option; the observation carries the goal offset): a task distribution,
   not a reward change. Evaluation is at the task's goal.
@@ -40,7 +40,7 @@ listed in ``validate/rl/README.md``):
 * **Action repeat 4** (25 Hz decisions; the env steps at 100 Hz): fewer decisions per simulated
   second, a shorter credit-assignment chain; the stance LQR still stabilises with 40 ms holds.
   (PPO with repeat 2 and 8 envs — run ``r6`` in the README — hopped but never stood at the goal
-  in 4M decisions; with repeat 4 and 16 envs it stood up within 2M env steps.)
+  in 4M decisions; with repeat 4 and 16 envs no periodic evaluation fell after 2M env steps.)
 * **Episodes of 5 s** (the registration's 500 env steps), ``gamma`` 0.99 per PPO decision
   (4 s look-ahead), 0.98 for SAC.
 * **PPO ``n_envs`` 16, ``n_steps`` 256, ``batch_size`` 512, ``n_epochs`` 10, learning rate
