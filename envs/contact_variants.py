@@ -97,6 +97,21 @@ def softplus_normal_force(phi, f0: float, kappa: float):
     return f0 * (np.maximum(a, 0.0) + np.log2(1.0 + np.exp2(-np.abs(a))))
 
 
+#: smoothing width δ of h(y) in :func:`dissipation_factor` (same as the planner's)
+DISSIPATION_SMOOTHING = 0.1
+
+
+def dissipation_factor(zdot: float, c: float) -> float:
+    """Hunt–Crossley factor ``h(1 − c ż) / h(1)``, ``h(y) = (y + √(y² + δ²))/2`` (a smooth
+    max(y, 0)) that multiplies the softplus normal force when the MJCF has a
+    ``soft_contact_damping`` numeric ``c`` (s/m); ż is the foot's normal velocity, m/s.
+    The planner's soft model (``trajopt.contact.soft``) applies the same law."""
+    def h(y):
+        return 0.5 * (y + math.sqrt(y * y + DISSIPATION_SMOOTHING**2))
+
+    return h(1.0 - c * zdot) / h(1.0)
+
+
 def tanh_friction_force(lambda_n, upsilon, mu: float, upsilon_hat: float):
     """Report, same section: ``λ_t = −μ λ_n tanh(υ / υ̂)``, the smooth stand-in for Coulomb
     friction. υ tangential velocity (m/s), per axis (x and y independently: the report's
@@ -303,8 +318,9 @@ class SmoothContact(_ExternalGround):
     0.34 kg foot, and at the MJCF's 2 ms the foot velocity flipped sign every step. The
     substep rule of :class:`_ExternalGround` covers it (it chose 8 then).
 
-    The normal force has no damping term (the report's law is purely elastic), so a robot
-    without its own damping (the biped's straight legs) keeps bouncing a little.
+    The report's normal law is purely elastic; with a ``soft_contact_damping`` numeric ``c`` in
+    the MJCF it is multiplied by the planner's Hunt–Crossley factor
+    (:func:`dissipation_factor`), so the matched case stays matched.
     """
 
     name = "smooth"
@@ -312,6 +328,8 @@ class SmoothContact(_ExternalGround):
     def configure(self, model):
         super().configure(model)
         self.f0, self.kappa, self.upsilon_hat = _numeric(model, "soft_contact")[:3]
+        i = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_NUMERIC, "soft_contact_damping")
+        self.dissipation = float(_numeric(model, "soft_contact_damping")[0]) if i >= 0 else 0.0
         self.stops = []
         joints = stop_joint_ids(model)
         if joints:
@@ -333,12 +351,16 @@ class SmoothContact(_ExternalGround):
         for i, (m_t, m_n) in enumerate(feet):
             laws.append(("tanh friction", self.mu[i] * self.stance_load / self.upsilon_hat, 0.0, m_t))
             laws.append(("softplus normal", 0.0, self.kappa, m_n))  # max slope of λ_n is κ
+            if self.dissipation:  # ∂λ_n/∂ż = −c λ_spring: a damper of c × the stance load
+                laws.append(("Hunt-Crossley damping", self.dissipation * self.stance_load, 0.0, m_n))
         for (_, _, _, _, k, b, _), m_r in zip(self.stops, dofs):
             laws.append(("smooth stop", b, k, m_r))
         return laws
 
     def _force(self, i, phi, vel):
         ln = float(softplus_normal_force(phi, self.f0, self.kappa))
+        if self.dissipation:
+            ln *= dissipation_factor(float(vel[2]), self.dissipation)
         ft = tanh_friction_force(ln, vel[:2], self.mu[i], self.upsilon_hat)
         return np.array([ft[0], ft[1], ln])
 

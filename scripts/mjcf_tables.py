@@ -110,6 +110,9 @@ def tables(robot: str) -> str:
     sc = _numeric(m, "soft_contact")
     if sc is not None:
         extras.append(f"`soft_contact` f0 = {_g(sc[0])} N, κ = {_g(sc[1])} N/m, υ̂ = {_g(sc[2])} m/s")
+    sd = _numeric(m, "soft_contact_damping")
+    if sd is not None:
+        extras.append(f"`soft_contact_damping` c = {_g(sd[0])} s/m (Hunt–Crossley factor of the soft contact)")
     for name, what in (("stop_blend", "κ_s = {} 1/m"), ("stop_spring", "k_stop, b_stop = {} (N/m, N s/m)")):
         v = _numeric(m, name)
         if v is not None:

@@ -163,3 +163,41 @@ def test_substeps_meet_the_explicit_update_limits(robot, name):
     for law, c, k, mass in variant.explicit_laws(m):
         assert c * m.opt.timestep / mass <= 0.8 + 1e-12, law
         assert np.sqrt(k / mass) * m.opt.timestep <= 0.5 + 1e-12, law
+
+
+def test_smooth_variant_and_planner_soft_model_apply_the_same_dissipative_law():
+    """The matched case stays matched with the Hunt–Crossley dissipation: at random states of the
+    planar hopper (foot from 2 cm above to 3 cm into the ground, normal velocity ±2 m/s) the
+    ``smooth`` variant's foot force equals the planner's soft-contact force (CasADi) to 1e-9 N, and
+    the dissipation does what it says (more force approaching, less leaving, the report's law at
+    rest)."""
+    import casadi as ca
+
+    from envs.contact_variants import dissipation_factor
+    from trajopt.contact import get_contact_model
+    from trajopt.model import RobotModel
+
+    robot = RobotModel(assets.mjcf_path("planar_hopper"))
+    soft = get_contact_model("soft", robot)
+    assert soft.dissipation > 0
+    q, v = ca.SX.sym("q", robot.nq), ca.SX.sym("v", robot.nv)
+    planner_force = ca.Function("F", [q, v], [soft.forces(q, v, ca.SX.zeros(0))])
+    m = mujoco.MjModel.from_xml_path(str(assets.mjcf_path("planar_hopper")))
+    variant = make_contact("smooth", m)
+    assert variant.dissipation == soft.dissipation
+    d = mujoco.MjData(m)
+    rng = np.random.default_rng(3)
+    task = get_task("planar_hopper")
+    for _ in range(50):
+        d.qpos[:] = task.q_stand
+        d.qpos[1] += rng.uniform(-0.03, 0.02)
+        d.qpos[2:] += rng.uniform(-0.2, 0.2, size=3)
+        d.qvel[:] = rng.uniform(-2, 2, size=m.nv)
+        mujoco.mj_forward(m, d)
+        variant.apply(m, d)
+        expected = np.asarray(planner_force(d.qpos, d.qvel)).ravel()
+        assert np.allclose(variant.last_force[0], expected, rtol=0, atol=1e-9), (variant.last_force[0], expected)
+    c = soft.dissipation
+    assert dissipation_factor(0.0, c) == 1.0
+    assert dissipation_factor(-1.0, c) == pytest.approx(1 + c, rel=3e-3)
+    assert dissipation_factor(2.0 / c, c) < 0.06

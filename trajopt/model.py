@@ -121,6 +121,9 @@ class RobotModel:
         self.stops = self._find_stops()
         soft = _custom_numeric(m, "soft_contact", 3)
         self.soft_params = None if soft is None else {"f0": soft[0], "kappa": soft[1], "upsilon_hat": soft[2]}
+        damping = _custom_numeric(m, "soft_contact_damping", 1)
+        if self.soft_params is not None and damping is not None:
+            self.soft_params["dissipation"] = float(damping[0])
         self.rebuild()
 
     @classmethod

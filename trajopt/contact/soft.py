@@ -10,6 +10,18 @@ the report's friction square treats x and y independently:
 
     λ_t = −μ λ_n tanh(Υ_t / Υ̂)
 
+Dissipation (our addition; off when the MJCF has no ``soft_contact_damping``). The report's
+law is a pure spring: a landing foot gets its energy back, which a plan then uses as a free
+trampoline that MuJoCo's critically damped contact does not offer. With a Hunt–Crossley
+factor of the foot's normal velocity ż (m/s) and ``c`` (s/m) from the MJCF numeric
+``soft_contact_damping``,
+
+    λ_n(Φ, ż) = λ_n(Φ) · h(1 − c ż) / h(1),   h(y) = (y + √(y² + δ²)) / 2,  δ = 0.1
+
+h is a smooth max(y, 0): approaching the ground (ż < 0) the force grows by c·|ż|, leaving it
+(ż > 1/c) it fades to zero instead of pulling; a foot at rest feels the report's λ_n(Φ)
+exactly. The ``smooth`` simulator variant applies the same law (envs.contact_variants).
+
 ``f0`` (N), ``κ`` (N/m) and ``Υ̂`` (m/s) come from the MJCF's custom numeric
 ``soft_contact``; μ is the foot–floor friction of the MJCF. The forces are explicit
 functions of the state, so the model adds no decision variables.
@@ -23,6 +35,17 @@ import casadi as ca
 from trajopt.contact.base import ContactModel
 
 
+#: smoothing width δ of h(y) in the dissipation factor (dimensionless; same in envs)
+DISSIPATION_SMOOTHING = 0.1
+
+
+_H1 = 0.5 * (1 + math.sqrt(1 + DISSIPATION_SMOOTHING**2))
+
+
+def _smooth_relu(y):
+    return 0.5 * (y + ca.sqrt(y * y + DISSIPATION_SMOOTHING**2))
+
+
 class SoftContact(ContactModel):
     name = "soft"
     hard = False
@@ -34,6 +57,7 @@ class SoftContact(ContactModel):
         self.f0 = float(robot.soft_params["f0"])
         self.kappa = float(robot.soft_params["kappa"])
         self.upsilon_hat = float(robot.soft_params["upsilon_hat"])
+        self.dissipation = float(robot.soft_params.get("dissipation", 0.0))
 
     def normal_force(self, gap):
         """λ_n(Φ) = f0 log2(1 + 2^(−κΦ/f0)), N."""
@@ -45,6 +69,8 @@ class SoftContact(ContactModel):
         for c in range(self.nc):
             mu = self.robot.contacts[c].mu
             fn = self.normal_force(gaps[c])
+            if self.dissipation:
+                fn = fn * _smooth_relu(1 - self.dissipation * vels[c][2]) / _H1
             f = [0, 0, fn]
             for axis in self.axes:
                 f[axis] = -mu * fn * ca.tanh(vels[c][axis] / self.upsilon_hat)

@@ -14,6 +14,8 @@
   <custom>
     <!-- planner soft contact (report): f0 [N], kappa [N/m], upsilon_hat [m/s] -->
     <numeric name="soft_contact" data="50 10000 0.2"/>
+    <!-- planner and `smooth` variant: Hunt-Crossley dissipation c [s/m] of the soft contact -->
+    <numeric name="soft_contact_damping" data="3"/>
     <!-- planner smooth mechanical stop (report eq. F_k,smooth): blend sharpness kappa [1/m] -->
     <numeric name="stop_blend" data="2000"/>
     <!-- planner stop spring-damper beyond the leg range: k_stop [N/m], b_stop [N s/m] -->
