@@ -7,6 +7,10 @@ name           control applied at simulation step k (time t_k, state x_k)
 ``pd``         u_plan(t_k) + joint PD on the actuated joints (see :mod:`.pd`)
 ``tvlqr``      u_plan(t_k) − K_k (x_k − x_plan(t_k)), K_k from a discrete Riccati
                recursion on MuJoCo's own linearisation (see :mod:`.tvlqr`)
+``ilqr``       u*_k − K_k (x_k − x*_k): the plan first refined in the simulator by iLQR
+               (the simulator run nearest the plan), then tracked by TVLQR (:mod:`.ilqr`)
+``mpc``        receding-horizon iLQR from the measured state on a private copy of the
+               simulator, tracking the plan, TVLQR cost-to-go as terminal cost (:mod:`.mpc`)
 =============  =====================================================================
 
 Every controller's output is clipped to the actuators' ``ctrlrange`` by the replay.
@@ -14,12 +18,14 @@ Every controller's output is clipped to the actuators' ``ctrlrange`` by the repl
 from __future__ import annotations
 
 from validate.controllers.base import Controller
+from validate.controllers.ilqr import ILQR
+from validate.controllers.mpc import MPC
 from validate.controllers.open_loop import OpenLoop
 from validate.controllers.pd import JointPD
 from validate.controllers.tvlqr import TVLQR
 
 #: Registry: controller name → class.
-CONTROLLERS: dict[str, type[Controller]] = {cls.name: cls for cls in (OpenLoop, JointPD, TVLQR)}
+CONTROLLERS: dict[str, type[Controller]] = {cls.name: cls for cls in (OpenLoop, JointPD, TVLQR, ILQR, MPC)}
 
 
 def get_controller(name: str, **options) -> Controller:
