@@ -182,6 +182,8 @@ def _cli(*args, json_out=False):
     (["train", "--robot", "biped", "--algo", "td3"], "td3"),
     (["train", "--robot", "biped", "--algo", "ppo", "--set", "lr=1"], "lr"),
     (["train", "--robot", "biped", "--algo", "ppo", "--timesteps", "-5"], "positive"),
+    (["train", "--robot", "biped", "--algo", "ppo", "--rest-bonus", "-1"], "rest-bonus"),
+    (["train", "--robot", "biped", "--algo", "ppo", "--goal-starts", "2,0.1"], "goal-starts"),
     (["eval", "/nonexistent/run"], "not an RL run folder"),
     (["eval", "--controller", "zero"], "--robot"),
     (["eval", "--controller", "zero", "--robot", "biped", "--sim-contacts", "rubber"], "rubber"),
@@ -277,3 +279,24 @@ def test_training_wrappers_keep_the_env_reward():
             break
     assert respawned >= 1 and trunc and k == 299
     assert np.array_equal(env.unwrapped.goal, goal)  # the goal survives the restarts
+
+
+def test_rest_bonus_pays_the_success_condition_and_goal_starts_stand_on_the_goal():
+    """GoalStarts(p=1) starts the episode standing on its goal with base speed <= v; RestBonus adds
+    exactly b·dt·(1 − |v_base|/0.25) while the base is within 5 cm of the goal with the foot down,
+    and nothing after the base is moved 10 cm away (same step otherwise)."""
+    from validate.rl.wrappers import make_env
+
+    env = make_env("planar_hopper", goal=[0.7], rest_bonus=4.0, goal_starts=(1.0, 0.1), normalize_action=False)
+    env.reset(seed=1)
+    base = env.unwrapped
+    q, v = base.data.qpos.copy(), base.data.qvel.copy()
+    assert q[0] == pytest.approx(0.7) and np.all(np.abs(v[:2]) <= 0.1) and np.all(v[2:] == 0)
+    hold = np.array([0.0, 0.0])
+    _, r, _, _, info = env.step(hold)
+    speed = float(np.linalg.norm(base.data.qvel[:2]))
+    assert info["rest_bonus"] == pytest.approx(4.0 * base.dt * max(0.0, 1 - speed / 0.25), rel=1e-12)
+    assert info["rest_bonus"] > 0 and r == pytest.approx(info["reward_goal"] + info["reward_ctrl"] + info["rest_bonus"])
+    base.set_state(q + np.r_[0.1, 0, 0, 0, 0], v)
+    _, r, _, _, info = env.step(hold)
+    assert info["rest_bonus"] == 0.0 and r == info["reward_goal"] + info["reward_ctrl"]

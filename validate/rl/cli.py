@@ -47,6 +47,16 @@ def _nonneg_int(text: str) -> int:
     return _pos_int(text)
 
 
+def _nonneg_float(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not (math.isfinite(v) and v >= 0):
+        raise argparse.ArgumentTypeError(f"must be a finite number >= 0, got {text}")
+    return v
+
+
 def _variants(text: str) -> list[str]:
     if text == "all":
         return list(SIM_CONTACTS)
@@ -78,6 +88,16 @@ def _curriculum(text: str) -> tuple[float, float]:
     return h0, frac
 
 
+def _goal_starts(text: str) -> tuple[float, float]:
+    try:
+        p, v = (float(x) for x in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not P,V (a probability and a speed in m/s)") from None
+    if not (0.0 <= p <= 1.0 and math.isfinite(v) and v >= 0):
+        raise argparse.ArgumentTypeError(f"{text!r}: need 0 <= P <= 1 and a finite V >= 0")
+    return p, v
+
+
 def _value(text: str):
     try:
         return json.loads(text)
@@ -105,6 +125,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help="with --goal-range: HI grows from HI0 to HI over this fraction of the run")
     t.add_argument("--respawn-on-fall", action="store_true",
                    help="training: a fall restarts the robot at the start, the episode goes on")
+    t.add_argument("--rest-bonus", type=_nonneg_float, default=None, metavar="B",
+                   help="training reward + B per second standing on the goal (graded in speed; 0: off)")
+    t.add_argument("--goal-starts", type=_goal_starts, default=None, metavar="P,V",
+                   help="training: a fraction P of the episodes starts standing on the goal, base speed up to V m/s")
     t.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                    help="override a hyperparameter (JSON value), e.g. --set learning_rate=1e-4")
     t.add_argument("--eval-every", type=_nonneg_int, default=None, help="agent steps between evaluations (0: off)")
@@ -173,6 +197,10 @@ def cmd_train(args) -> int:
         env_over["goal_range"] = list(args.goal_range)
     if args.respawn_on_fall:
         env_over["respawn_on_fall"] = True
+    if args.rest_bonus is not None:
+        env_over["rest_bonus"] = args.rest_bonus
+    if args.goal_starts is not None:
+        env_over["goal_starts"] = list(args.goal_starts)
     if args.goal_curriculum is not None:
         if args.goal_range is None:
             raise UsageError("--goal-curriculum needs --goal-range")

@@ -306,7 +306,9 @@ def train(robot: str, algo: str, timesteps: int | None = None, seed: int = 0,
         goal_range = (curriculum[0], max(curriculum[0], h0))
     wrapper_kw = dict(max_episode_steps=env_cfg["max_episode_steps"],
                       action_repeat=env_cfg["action_repeat"], goal_range=goal_range,
-                      respawn_on_fall=bool(env_cfg.get("respawn_on_fall", False)))
+                      respawn_on_fall=bool(env_cfg.get("respawn_on_fall", False)),
+                      rest_bonus=float(env_cfg.get("rest_bonus", 0.0)),
+                      goal_starts=env_cfg.get("goal_starts"))
     venv = make_vec_env(lambda: make_env(robot, sim_contact, train=True, **wrapper_kw), n_envs=n,
                         seed=seed, monitor_dir=str(run_dir / "monitor"), vec_env_cls=DummyVecEnv)
     if init_from is not None and (env_cfg["normalize_obs"] or env_cfg["normalize_reward"]):

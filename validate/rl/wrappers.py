@@ -26,6 +26,23 @@
    −10 per simulated second) instead of what lying on the ground costs, and the training data
    holds no fallen robot dragging itself around.
 
+5. :class:`RestBonus` (optional, ``rest_bonus=b > 0``) — **the one change of the reward**, and
+   it is declared: ``+ b · dt · max(0, 1 − ‖v_base‖ / 0.25 m/s)`` on every env step where the
+   base is within 5 cm of the goal and a foot touches the ground — the evaluation's *success*
+   condition (``validate.metrics``: within ``SUCCESS_RADIUS_M``, foot in contact, base speed
+   ≤ ``STANDING_SPEED``), graded in speed so that slowing down pays before standing does. Why:
+   the env's cost charges a hop in place on the goal only ~0.2 per second (small height and
+   velocity errors), so PPO learned to reach the goal and keep hopping there (run ``r8``:
+   100 % within 5 cm at 5 s, 0 % at rest). Evaluation always scores the env's own reward
+   (the task cost J) and the metrics, never the bonus.
+
+6. :class:`GoalStarts` (optional, ``goal_starts=(p, v)``) — a *start-state distribution*, not a
+   reward change: with probability ``p`` a training episode starts standing on its goal
+   (``Task.goal_state``) with the base velocity drawn uniformly from ``[−v, v]`` per slide (a
+   landing-like state), so that settling and balancing are practised as often as hopping. Why:
+   with starts only at the task's start, PPO met the "stand still on the goal" states only at
+   the end of a successful hop, and kept hopping in place (runs ``r8``, ``r9``).
+
 Training episodes (``train=True``) run with ``terminate_when_fallen=False`` — this is a change of
 the *episode* definition, not of the reward. The env's reward is a pure cost
 (``−(x − x_goal)ᵀQ(x − x_goal)·dt − effort``, always ≤ 0): with termination on a fall, the
@@ -40,6 +57,7 @@ also run the full horizon and record when the robot fell (``validate.rl.rollout`
 from __future__ import annotations
 
 import gymnasium as gym
+import mujoco
 import numpy as np
 
 import assets
@@ -117,6 +135,74 @@ class RespawnOnFall(gym.Wrapper):
         return obs, reward, terminated, truncated, info
 
 
+class RestBonus(gym.Wrapper):
+    """Add ``bonus · dt · max(0, 1 − ‖v_base‖ / STANDING_SPEED)`` to the reward of every env step
+    that ends with the base within ``SUCCESS_RADIUS_M`` of the goal and a foot within
+    ``CONTACT_GAP_M`` of the ground (see the module docstring, item 5). ``info["rest_bonus"]``
+    holds the added amount. It sits inside :class:`RespawnOnFall`, so the test sees the state
+    the step ended in, before a respawn."""
+
+    def __init__(self, env: gym.Env, bonus: float):
+        super().__init__(env)
+        from envs.contact_variants import foot_geom_ids, foot_site_ids
+        from validate.metrics import CONTACT_GAP_M, STANDING_SPEED, SUCCESS_RADIUS_M
+
+        if not (np.isfinite(bonus) and bonus > 0):
+            raise ValueError(f"rest_bonus must be a positive number per second, got {bonus!r}")
+        base = env.unwrapped
+        m = base.model
+        self.bonus = float(bonus)
+        self._sites = foot_site_ids(m)
+        self._radius = m.geom_size[foot_geom_ids(m), 0].copy()
+        self._base_dofs = [int(m.jnt_dofadr[j]) for j in range(m.njnt) if int(m.jnt_bodyid[j]) == 1
+                           and int(m.jnt_type[j]) == int(mujoco.mjtJoint.mjJNT_SLIDE)]
+        self._goal_dofs = list(base.task.goal_dofs)
+        self._radius_ok, self._speed, self._gap = SUCCESS_RADIUS_M, STANDING_SPEED, CONTACT_GAP_M
+
+    def step(self, action):
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        base = self.env.unwrapped
+        d = base.data
+        add = 0.0
+        if np.linalg.norm(d.qpos[self._goal_dofs] - base.goal) <= self._radius_ok \
+                and np.any(d.site_xpos[self._sites, 2] - self._radius <= self._gap):
+            speed = float(np.linalg.norm(d.qvel[self._base_dofs]))
+            add = self.bonus * base.dt * max(0.0, 1.0 - speed / self._speed)
+        return obs, reward + add, terminated, truncated, dict(info, rest_bonus=add)
+
+
+class GoalStarts(gym.Wrapper):
+    """With probability ``p`` start the episode on its goal, standing, with base slide velocities
+    uniform in ``[−v, v]`` m/s (item 6 of the module docstring). It wraps :class:`RandomGoal`
+    and reads the goal the env was just reset to."""
+
+    def __init__(self, env: gym.Env, p: float, v: float, seed: int | None = None):
+        super().__init__(env)
+        if not (0.0 <= p <= 1.0) or not (v >= 0.0):
+            raise ValueError(f"goal_starts needs 0 <= p <= 1 and v >= 0, got ({p!r}, {v!r})")
+        self.p, self.v = float(p), float(v)
+        base = env.unwrapped
+        m = base.model
+        self._slides = [int(m.jnt_dofadr[j]) for j in range(m.njnt) if int(m.jnt_bodyid[j]) == 1
+                        and int(m.jnt_type[j]) == int(mujoco.mjtJoint.mjJNT_SLIDE)]
+        self._rng = np.random.default_rng(seed)
+
+    def reset(self, *, seed=None, options=None):
+        if seed is not None:
+            self._rng = np.random.default_rng(seed + 1)
+        obs, info = self.env.reset(seed=seed, options=options)
+        if self._rng.random() < self.p:
+            base = self.env.unwrapped
+            x = base.task.goal_state(base.goal)
+            nq = base.model.nq
+            q, v = x[:nq].copy(), x[nq:].copy()
+            v[self._slides] = self._rng.uniform(-self.v, self.v, size=len(self._slides))
+            base.set_state(q, v)
+            obs = base._get_obs()
+            info = dict(info, goal_start=True)
+        return obs, info
+
+
 class RandomGoal(gym.Wrapper):
     """Draw each episode's goal uniformly from ``[lo, hi]`` per goal axis (the wrapper's own
     seeded generator); passed to the env as ``reset(options={"goal": g})``."""
@@ -150,7 +236,7 @@ class RandomGoal(gym.Wrapper):
 def make_env(robot: str, sim_contact: str = "mujoco", *, train: bool = True, goal=None,
              max_episode_steps: int | None = None, action_repeat: int = 1,
              normalize_action: bool = True, goal_range=None, respawn_on_fall: bool = False,
-             **env_kwargs) -> gym.Env:
+             rest_bonus: float = 0.0, goal_starts=None, **env_kwargs) -> gym.Env:
     """The wrapped env of ``robot`` (see the module docstring).
 
     Args:
@@ -164,6 +250,8 @@ def make_env(robot: str, sim_contact: str = "mujoco", *, train: bool = True, goa
         normalize_action: act in [-1, 1]^nu (default) instead of the ctrlrange.
         goal_range: (lo, hi) m: draw each episode's goal from it (:class:`RandomGoal`).
         respawn_on_fall: restart the robot at the start state after a fall (:class:`RespawnOnFall`).
+        rest_bonus: per simulated second; > 0 adds :class:`RestBonus` (a declared reward change).
+        goal_starts: (p, v): start a fraction p of the episodes on the goal (:class:`GoalStarts`).
     """
     if sim_contact not in SIM_CONTACTS:
         raise ValueError(f"unknown sim_contact {sim_contact!r}; allowed: {', '.join(SIM_CONTACTS)}")
@@ -175,12 +263,16 @@ def make_env(robot: str, sim_contact: str = "mujoco", *, train: bool = True, goa
     if max_episode_steps is not None:
         kwargs["max_episode_steps"] = int(max_episode_steps)
     env = gym.make(env_id(robot), **kwargs)
+    if rest_bonus:
+        env = RestBonus(env, rest_bonus)
     if respawn_on_fall:
         env = RespawnOnFall(env)
     if normalize_action:
         env = NormalizedAction(env)
     if goal_range is not None:
         env = RandomGoal(env, goal_range)
+    if goal_starts is not None and goal_starts[0] > 0:
+        env = GoalStarts(env, *goal_starts)
     if action_repeat != 1:
         env = ActionRepeat(env, action_repeat)
     return env
