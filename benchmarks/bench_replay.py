@@ -14,7 +14,9 @@ falls); reported per cell (medians over the repeats):
 * ``sim_s`` — simulated time of the run;
 * for ``tvlqr``: ``linearization_s`` — computing the gains from scratch (cache cleared):
   one linearisation per 2 ms step (``mjd_transitionFD`` or the own FD of the external
-  variants) plus the Riccati recursion, median of ``--repeats`` runs.
+  variants) plus the Riccati recursion, median of ``--repeats`` runs;
+* for ``mpc`` the stepping loop includes its online solves (a 0.3-s iLQR every 10 ms), so
+  ``real_time_factor`` is the controller's own speed (below 1: slower than real time).
 
 With ``--json`` the last stdout line is one JSON object ``{"plan": ..., "cells": [...]}``.
 """
@@ -31,7 +33,7 @@ def main(argv=None) -> int:
     p = argparse.ArgumentParser(prog="python -m benchmarks.bench_replay", description=__doc__.split("\n")[0])
     p.add_argument("--plan", default=None, help="plan file (default: solve the planar hopper, soft, Hermite-Simpson)")
     p.add_argument("--sim-contacts", default="mujoco,smooth")
-    p.add_argument("--controllers", default="open_loop,pd,tvlqr")
+    p.add_argument("--controllers", default="open_loop,pd,tvlqr,mpc")
     p.add_argument("--repeats", type=int, default=5)
     p.add_argument("--json", action="store_true")
     args = p.parse_args(argv)

@@ -45,15 +45,30 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("--all", action="store_true", help="all three robots")
     s.add_argument("--out", default="results", help="output folder (default results/)")
     s.add_argument("--quick", action="store_true", help="only the soft Hermite-Simpson plan")
+    s.add_argument("--controllers", type=_names(CONTROLLERS, "controller"), default=None, metavar="A,B",
+                   help="comma list (default: open_loop,pd,tvlqr,mpc)")
+    s.add_argument("--sim-contacts", type=_names(envs.SIM_CONTACTS, "sim contact"), default=None, metavar="A,B",
+                   help="comma list (default: all six)")
     s.add_argument("--no-plots", action="store_true")
     s.add_argument("--solve-timeout", type=_positive, default=None, help="seconds per solve (900)")
     s.add_argument("--json", action="store_true")
 
-    d = sub.add_parser("demo", help="solve the planar hopper, replay open loop and with TVLQR, plots + video")
+    d = sub.add_parser("demo", help="solve the planar hopper, replay open loop, with TVLQR and with MPC, plots + videos")
     d.add_argument("--out", default="results", help="output folder (default results/)")
     d.add_argument("--no-video", action="store_true")
     d.add_argument("--json", action="store_true")
     return p
+
+
+def _names(allowed, what):
+    """argparse type: a comma list of names from ``allowed``."""
+    def parse(text: str) -> list[str]:
+        names = [t.strip() for t in text.split(",") if t.strip()]
+        bad = [n for n in names if n not in allowed] or ([] if names else [text])
+        if bad:
+            raise argparse.ArgumentTypeError(f"unknown {what} {bad[0]!r}; allowed: {', '.join(allowed)}")
+        return names
+    return parse
 
 
 # --------------------------------------------------------------------------- replay
@@ -133,7 +148,7 @@ def cmd_study(args) -> int:
     for robot in robots:
         kw = {"contacts": ["soft"], "schemes": ["hermite_simpson"]} if args.quick else {}
         rows = run_robot(robot, out, plots=not args.no_plots, timeout=args.solve_timeout or SOLVE_TIMEOUT_S,
-                         log=log, **kw)
+                         log=log, controllers=args.controllers, sim_contacts=args.sim_contacts, **kw)
         ok = [r for r in rows if r.get("status") == "ok"]
         summary[robot] = {"rows": len(rows), "replays": len(ok),
                           "failed_solves": sorted({r["plan_id"] for r in rows if r.get("status") == "solve_failed"}),

@@ -1,17 +1,17 @@
 """``python -m validate demo``: the project's main job in one command.
 
-Solves the planar hopper's ``hop_forward`` with soft contact and Hermite-Simpson twice — at the
-task's default node count and with ``--nodes 180`` (``python -m trajopt solve``) — replays each
-plan open loop and with TVLQR under the ``mujoco`` and the ``smooth`` (matched) simulator
-variants, prints the table and writes under
-``<out>/demo/``: the plans, ``demo.csv``, ``demo.md``, one figure per variant for the fine plan
-(``replay_<variant>.png``: planned vs simulated base path and contact forces) and two videos
-(``tvlqr_mujoco.mp4``, ``tvlqr_smooth.mp4``).
+Solves the planar hopper's ``hop_forward`` with soft contact and Hermite-Simpson at the task's
+default node count (``python -m trajopt solve``, a few seconds), replays the plan open loop,
+with TVLQR and with MPC under the ``mujoco`` (the MJCF's own contact) and the ``smooth``
+(matched: the planner's own contact law) simulator variants, prints the table and writes under
+``<out>/demo/``: the plan, ``demo.csv``, ``demo.md``, one figure per variant
+(``replay_<variant>.png``: planned vs simulated base path and contact forces, all three
+controllers) and one video per variant of the MPC replay (``mpc_<variant>.mp4``).
 
-Why also 180 nodes (h = 11 ms, a 20–40 s solve) and not only the task's 60 (h = 34 ms): at 60 the
-transcription error alone (the leg's series spring, k_l/m = 3000/0.8 s⁻², has ω·h ≈ 2) makes every
-replay diverge, even in the matched model with TVLQR (the study shows it); at 180 the matched
-case reaches the goal and the comparison isolates the contact model.
+What it shows (measured, see README): open loop drifts off within a second; TVLQR along the plan
+postpones that but loses the plan at the first touch-down that comes early or late; MPC, which
+re-linearises along the simulator's own prediction every 10 ms, lands on the goal (2 mm) and
+stands there under ``mujoco``.
 """
 from __future__ import annotations
 
@@ -21,9 +21,10 @@ from pathlib import Path
 
 from validate.study import CSV_FIELDS, _row_from_metrics, get_plan, markdown
 
-ROBOT, CONTACT, SCHEME, NODES = "planar_hopper", "soft", "hermite_simpson", 180
+ROBOT, CONTACT, SCHEME = "planar_hopper", "soft", "hermite_simpson"
 VARIANTS = ("mujoco", "smooth")
-CONTROLLERS = ("open_loop", "tvlqr")
+CONTROLLERS = ("open_loop", "tvlqr", "mpc")
+VIDEO_CONTROLLER = "mpc"
 
 
 def run_demo(out: Path, video: bool = True, as_json: bool = False) -> int:
@@ -35,33 +36,29 @@ def run_demo(out: Path, video: bool = True, as_json: bool = False) -> int:
     folder.mkdir(parents=True, exist_ok=True)
     log = (lambda *a, **k: print(*a, file=sys.stderr, **k)) if as_json else print
     rows, written, keep = [], {}, {}
-    # the task's default resolution first (for the table), then the fine plan (figures, videos)
-    for nodes in (None, NODES):
-        label = "task default" if nodes is None else str(nodes)
-        log(f"solving {ROBOT} ({CONTACT}, {SCHEME}, nodes: {label}) ...", flush=True)
-        plan, sinfo = get_plan(folder, ROBOT, CONTACT, SCHEME, log=log, nodes=nodes)
-        if plan is None:
-            print(f"error: the solve failed ({sinfo.get('solve_status')}); nothing replayed", file=sys.stderr)
-            return 1
-        log(f"plan: {sinfo['plan_file']} ({sinfo['solve_status']}, {plan.N} nodes)")
-        written[f"plan_N{plan.N}"] = sinfo["plan_file"]
-        base = {"robot": ROBOT, "plan_id": f"{CONTACT}/{SCHEME}/N={plan.N}", "plan_contact": CONTACT,
-                "plan_scheme": SCHEME, "plan_cost": plan.meta.get("cost"),
-                "plan_goal_error_m": plan.meta.get("goal_error_m"), **sinfo}
-        for variant in VARIANTS:
-            sims = {}
-            defects = interval_defects(plan, variant)
-            for ctrl in CONTROLLERS:
-                res = replay(plan, ctrl, variant, plan_name=sinfo["plan_file"])
-                rows.append({**_row_from_metrics(base, res.metrics), **defects})
-                sims[ctrl] = res.sim_trajectory
-                if ctrl == "tvlqr" and nodes is not None:
-                    keep[variant] = res.sim_trajectory
-            if nodes is not None:
-                fig = folder / f"replay_{variant}.png"
-                plot_cell(plan, sims, fig, title=f"{ROBOT}: soft Hermite-Simpson plan (N={plan.N}) "
-                                                 f"simulated under {variant}")
-                written[f"plot_{variant}"] = str(fig)
+    log(f"solving {ROBOT} ({CONTACT}, {SCHEME}, the task's nodes) ...", flush=True)
+    plan, sinfo = get_plan(folder, ROBOT, CONTACT, SCHEME, log=log)
+    if plan is None:
+        print(f"error: the solve failed ({sinfo.get('solve_status')}); nothing replayed", file=sys.stderr)
+        return 1
+    log(f"plan: {sinfo['plan_file']} ({sinfo['solve_status']}, {plan.N} nodes)")
+    written[f"plan_N{plan.N}"] = sinfo["plan_file"]
+    base = {"robot": ROBOT, "plan_id": f"{CONTACT}/{SCHEME}/N={plan.N}", "plan_contact": CONTACT,
+            "plan_scheme": SCHEME, "plan_cost": plan.meta.get("cost"),
+            "plan_goal_error_m": plan.meta.get("goal_error_m"), **sinfo}
+    for variant in VARIANTS:
+        sims = {}
+        defects = interval_defects(plan, variant)
+        for ctrl in CONTROLLERS:
+            log(f"  replay {variant:8s} {ctrl} ...", flush=True)
+            res = replay(plan, ctrl, variant, plan_name=sinfo["plan_file"])
+            rows.append({**_row_from_metrics(base, res.metrics), **defects})
+            sims[ctrl] = res.sim_trajectory
+            if ctrl == VIDEO_CONTROLLER:
+                keep[variant] = res.sim_trajectory
+        fig = folder / f"replay_{variant}.png"
+        plot_cell(plan, sims, fig, title=f"{ROBOT}: soft Hermite-Simpson plan (N={plan.N}) simulated under {variant}")
+        written[f"plot_{variant}"] = str(fig)
     write_csv(folder / "demo.csv", rows, CSV_FIELDS)
     md = markdown(ROBOT, rows)
     write_text(folder / "demo.md", md)
@@ -71,7 +68,7 @@ def run_demo(out: Path, video: bool = True, as_json: bool = False) -> int:
 
         for variant, sim in keep.items():
             try:
-                written[f"video_{variant}"] = str(write_video(sim, folder / f"tvlqr_{variant}.mp4"))
+                written[f"video_{variant}"] = str(write_video(sim, folder / f"{VIDEO_CONTROLLER}_{variant}.mp4"))
             except VideoError as exc:
                 log(f"warning: no video ({exc})")
                 break

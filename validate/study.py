@@ -104,6 +104,11 @@ def _row_from_metrics(base: dict, m: dict) -> dict:
     return row
 
 
+#: controllers of a study unless chosen (``ilqr`` is left out: 10–30 s per replay and less
+#: reliable than ``mpc``, see validate.controllers.ilqr)
+STUDY_CONTROLLERS = ("open_loop", "pd", "tvlqr", "mpc")
+
+
 def run_robot(robot: str, out: Path, contacts=None, schemes=None, sim_contacts=None, controllers=None,
               plots: bool = True, timeout: float = SOLVE_TIMEOUT_S, log=print) -> list[dict]:
     """Run the study for one robot; returns the rows (also written under ``out/robot``)."""
@@ -114,7 +119,10 @@ def run_robot(robot: str, out: Path, contacts=None, schemes=None, sim_contacts=N
     contacts = list(contacts or CONTACT_MODELS)
     schemes = list(schemes or SCHEMES)
     sim_contacts = list(sim_contacts or envs.SIM_CONTACTS)
-    controllers = list(controllers or CONTROLLERS)
+    controllers = list(controllers or STUDY_CONTROLLERS)
+    unknown = [c for c in controllers if c not in CONTROLLERS]
+    if unknown:
+        raise ValueError(f"unknown controller {unknown[0]!r}; allowed: {', '.join(CONTROLLERS)}")
     folder = out / robot
     plans_dir = folder / "plans"
     cells_dir = folder / "cells"
