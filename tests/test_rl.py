@@ -228,7 +228,9 @@ def test_cli_eval_zero_and_compare(runs, tmp_path):
     rows = C.compare(study, rl_dir, plans=[], robots=["planar_hopper"], evaluate_missing=False)
     methods = [r["method"] for r in rows]
     assert methods[:3] == ["planner soft + tvlqr", "planner hard_noslip + tvlqr", "planner hard_coulomb + tvlqr"]
-    assert sorted(methods[3:]) == ["PPO", "SAC"]
+    assert methods[3:6] == ["planner soft + mpc", "planner hard_noslip + mpc", "planner hard_coulomb + mpc"]
+    assert all(r["source"] == "not available" for r in rows[3:6])  # the study CSV has no MPC rows
+    assert sorted(methods[6:]) == ["PPO", "SAC"]
     soft = rows[0]
     assert soft["success_rate"] == 0.5 and soft["success_mujoco"] == 1.0
     assert soft["mean_goal_error_m"] == pytest.approx(0.155) and soft["compute_s"] == pytest.approx(15.0)

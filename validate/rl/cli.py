@@ -88,6 +88,16 @@ def _curriculum(text: str) -> tuple[float, float]:
     return h0, frac
 
 
+def _trackers(text: str) -> list[str]:
+    from validate.controllers import CONTROLLERS
+
+    names = [t.strip() for t in text.split(",") if t.strip()]
+    bad = [n for n in names if n not in CONTROLLERS] or ([] if names else [text])
+    if bad:
+        raise argparse.ArgumentTypeError(f"unknown controller {bad[0]!r}; allowed: {', '.join(CONTROLLERS)}")
+    return names
+
+
 def _goal_starts(text: str) -> tuple[float, float]:
     try:
         p, v = (float(x) for x in text.split(","))
@@ -159,6 +169,8 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--plans", nargs="*", default=None, help="plan files to replay if no study CSV")
     c.add_argument("--out", default="results/rl/compare", help="writes <out>.md and <out>.csv")
     c.add_argument("--no-evaluate", action="store_true", help="skip runs that have no eval.json")
+    c.add_argument("--trackers", type=_trackers, default=["tvlqr", "mpc"], metavar="A,B",
+                   help="controllers of the planner rows (default tvlqr,mpc)")
     c.add_argument("--json", action="store_true")
     return p
 
@@ -274,7 +286,8 @@ def cmd_eval(args) -> int:
 def cmd_compare(args) -> int:
     from validate.rl.compare import compare, markdown, write
 
-    rows = compare(args.results, args.rl_dir, args.plans, evaluate_missing=not args.no_evaluate)
+    rows = compare(args.results, args.rl_dir, args.plans, evaluate_missing=not args.no_evaluate,
+                   trackers=args.trackers)
     md, cs = write(rows, args.out)
     if args.json:
         print(json.dumps({"rows": rows, "markdown": str(md), "csv": str(cs)}, default=float))

@@ -1,9 +1,10 @@
-"""One table: per robot, the planner (each planning contact model, replayed with TVLQR) against
-PPO and SAC — success rate, goal error, task cost J and the compute each needed.
+"""One table: per robot, the planner (each planning contact model, replayed with TVLQR and with
+MPC) against PPO and SAC — success rate, goal error, task cost J and the compute each needed.
 
 Rows, per robot:
 
-* **planner** ``<contact>/hermite_simpson + tvlqr`` for each planning contact model (``soft``,
+* **planner** ``<contact>/hermite_simpson + <tracker>`` (tracker ``tvlqr`` and ``mpc``, or
+  ``--trackers``) for each planning contact model (``soft``,
   ``hard_noslip``, ``hard_coulomb``). The plan file is the validation study's
   (``results/<robot>/study.csv`` → ``plan_file``, or ``results/<robot>/plans/``), else one of
   ``--plans`` / ``plans/*.npz``. It is replayed here with TVLQR on every simulator variant by
@@ -12,8 +13,8 @@ Rows, per robot:
   error and J are the same quantities as in the RL rows. Without a loadable plan file the
   study's CSV rows are used as they are (J = the plan's own cost, marked ``*``); with neither,
   the row says "not available". Compute = the plan's solve time (``meta["solve_time_s"]``, or
-  the study's) + the TVLQR preparation (linearisation with ``mjd_transitionFD`` along the plan
-  and the Riccati sweep), wall-clock.
+  the study's) + the tracker's preparation (TVLQR: linearisation with ``mjd_transitionFD`` along
+  the plan and the Riccati sweep; MPC: that plus its online solves over the run), wall-clock.
 * **PPO / SAC**: every finished run under ``results/rl/*/`` (``train.json`` with status
   ``done``), evaluated by ``rl eval`` (``eval.json`` in the run folder; evaluated here when
   missing). Compute = training wall-clock and env steps (one env step = 0.01 s simulated); a run
@@ -42,6 +43,8 @@ import assets
 PLANNER_CONTACTS = ("soft", "hard_noslip", "hard_coulomb")
 #: the scheme whose plans represent a contact model when the study has several
 PLANNER_SCHEME = "hermite_simpson"
+#: tracking controllers of the planner rows (``rl compare --trackers``)
+TRACKERS = ("tvlqr", "mpc")
 COLUMNS = ("robot", "method", "source", "compute_s", "compute", "env_steps", "n_rollouts",
            "success_mujoco", "success_rate", "reach_mujoco", "reach_rate", "goal_error_mujoco_m", "cost_J_mujoco", "mean_goal_error_m", "mean_cost_J", "mean_effort")
 _STUDY_NEEDS = {"controller", "sim_contact", "success", "final_goal_error_m"}
@@ -103,8 +106,9 @@ def study_rows(results: Path) -> list[dict]:
     return rows
 
 
-def _planner_row(robot, contact, replays: list[dict], source: str, solve_s, prepare_s, cost_fallback):
-    tv = [r for r in replays if r.get("controller") == "tvlqr"]
+def _planner_row(robot, contact, replays: list[dict], source: str, solve_s, prepare_s, cost_fallback,
+                 tracker: str = "tvlqr"):
+    tv = [r for r in replays if r.get("controller") == tracker]
     if not tv:
         return None
     j = _mean(r.get("cost_J") for r in tv)
@@ -113,10 +117,10 @@ def _planner_row(robot, contact, replays: list[dict], source: str, solve_s, prep
         j, star = _f(cost_fallback), "*"
     compute = None if solve_s is None else solve_s + (prepare_s or 0.0)
     mj = [r for r in tv if r.get("sim_contact") == "mujoco"]
-    return {"robot": robot, "method": f"planner {contact} + tvlqr", "source": source,
+    return {"robot": robot, "method": f"planner {contact} + {tracker}", "source": source,
             "compute_s": compute,
             "compute": ("n/a" if solve_s is None else
-                        f"solve {solve_s:.1f} s + TVLQR {prepare_s or 0.0:.1f} s") + star,
+                        f"solve {solve_s:.1f} s + {tracker.upper()} {prepare_s or 0.0:.1f} s") + star,
             "env_steps": None, "n_rollouts": len(tv),
             "success_mujoco": _mean(_truthy(r["success"]) for r in mj) if mj else None,
             "success_rate": _mean(_truthy(r["success"]) for r in tv),
@@ -146,8 +150,9 @@ def _plan_file_from_study(robot: str, contact: str, rows: list[dict], results: P
     return None, mine, label
 
 
-def planner_row_from_plan(robot: str, label: str, path: Path, sim_contacts, solve_s=None) -> dict | None:
-    """TVLQR full-horizon replays of one plan on every variant (:func:`plan_rollout`)."""
+def planner_row_from_plan(robot: str, label: str, path: Path, sim_contacts, solve_s=None,
+                          tracker: str = "tvlqr") -> dict | None:
+    """Full-horizon replays of one plan with ``tracker`` on every variant (:func:`plan_rollout`)."""
     from validate.replay import ReplayError, load_plan
     from validate.rl.metrics import rl_metrics
     from validate.rl.rollout import plan_rollout
@@ -158,17 +163,19 @@ def planner_row_from_plan(robot: str, label: str, path: Path, sim_contacts, solv
         return None
     reps, prep = [], []
     for v in sim_contacts:
-        traj, info = plan_rollout(plan, "tvlqr", v)
+        traj, info = plan_rollout(plan, tracker, v)
         m = rl_metrics(traj, robot, plan.meta.get("goal"))
-        m.update(controller="tvlqr", sim_contact=v)
+        m.update(controller=tracker, sim_contact=v)
         reps.append(m)
-        prep.append(info["prepare_time_s"])
+        # MPC's work is online: its solve time is part of the rollout, count it as compute
+        prep.append(info["prepare_time_s"] + (info.get("controller", {}).get("solve_time_s") or 0.0))
     solve = _f(plan.meta.get("solve_time_s")) if plan.meta.get("solve_time_s") is not None else solve_s
-    return _planner_row(robot, label, reps, f"plan {path.name} (TVLQR here)", solve, _mean(prep), None)
+    return _planner_row(robot, label, reps, f"plan {path.name} ({tracker} here)", solve, _mean(prep), None,
+                        tracker)
 
 
 def planner_rows(robot: str, study: list[dict], results: Path, plan_files: list[Path],
-                 sim_contacts) -> dict:
+                 sim_contacts, tracker: str = "tvlqr") -> dict:
     """{contact: row}; see the module docstring for the sources, in order."""
     out = {}
     for contact in PLANNER_CONTACTS:
@@ -184,15 +191,15 @@ def planner_rows(robot: str, study: list[dict], results: Path, plan_files: list[
                     break
         ok = [r for r in rows if r.get("status", "ok") == "ok"]
         solve = _mean(r.get("solve_time_s") for r in rows)
-        row = planner_row_from_plan(robot, label, path, sim_contacts, solve) if path is not None else None
+        row = planner_row_from_plan(robot, label, path, sim_contacts, solve, tracker) if path is not None else None
         if row is None and ok:
-            tv = [r for r in ok if r.get("controller") == "tvlqr"]
+            tv = [r for r in ok if r.get("controller") == tracker]
             row = _planner_row(robot, label, ok, f"study CSV {Path(ok[0]['_file']).parent.name}",
                                solve, _mean(r.get("prepare_time_s") for r in tv),
-                               _mean(r.get("plan_cost", r.get("cost")) for r in ok))
-        if row is None and rows:
+                               _mean(r.get("plan_cost", r.get("cost")) for r in ok), tracker)
+        if row is None and rows and not ok:  # the study's solve failed
             status = next((r.get("solve_status") or r.get("status") for r in rows), "failed")
-            row = {"robot": robot, "method": f"planner {label} + tvlqr", "source": f"study: {status}",
+            row = {"robot": robot, "method": f"planner {label} + {tracker}", "source": f"study: {status}",
                    "compute": "solve failed", "compute_s": solve}
         if row is not None:
             out[contact] = row
@@ -278,7 +285,7 @@ def superseded(runs: list[Path]) -> set[Path]:
 # --------------------------------------------------------------------------- table
 def compare(results: str | Path = "results", rl_dir: str | Path | None = None,
             plans: list[str | Path] | None = None, robots=assets.ROBOTS, evaluate_missing: bool = True,
-            sim_contacts=None) -> list[dict]:
+            sim_contacts=None, trackers=TRACKERS) -> list[dict]:
     """All rows (dicts with :data:`COLUMNS`), robot by robot: planner rows then RL rows."""
     from envs.contact_variants import SIM_CONTACTS
 
@@ -292,11 +299,12 @@ def compare(results: str | Path = "results", rl_dir: str | Path | None = None,
     runs = [r for r in runs if r not in hidden]
     rows = []
     for robot in robots:
-        found = planner_rows(robot, study, results, plan_files, variants)
-        for contact in PLANNER_CONTACTS:
-            rows.append(found.get(contact) or {
-                "robot": robot, "method": f"planner {contact} + tvlqr", "source": "not available",
-                "compute": "not available"})
+        for tracker in trackers:
+            found = planner_rows(robot, study, results, plan_files, variants, tracker)
+            for contact in PLANNER_CONTACTS:
+                rows.append(found.get(contact) or {
+                    "robot": robot, "method": f"planner {contact} + {tracker}", "source": "not available",
+                    "compute": "not available"})
         for run in runs:
             info = json.loads((run / "train.json").read_text())
             if info.get("robot") != robot:

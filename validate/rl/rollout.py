@@ -154,4 +154,5 @@ def plan_rollout(plan, controller: str = "tvlqr", sim_contact: str = "mujoco",
     traj = rec.trajectory(fell_at_s=fell_s, horizon_s=plan.duration, plan_contact=plan.meta.get("contact"),
                           plan_scheme=plan.meta.get("scheme"),
                           mujoco_warnings=env.mujoco_warnings() - warnings0, **stop)
-    return traj, {"prepare_time_s": prepare_s, "fell_at_s": fell_s, "steps": len(rec) - 1}
+    return traj, {"prepare_time_s": prepare_s, "fell_at_s": fell_s, "steps": len(rec) - 1,
+                  "controller": ctrl.describe()}
