@@ -187,18 +187,20 @@ def test_mpc_brings_the_default_plan_to_its_goal_under_mujoco(plan_default):
 
 @pytest.mark.slow
 def test_mpc_does_clearly_better_than_open_loop_under_every_variant(plan_default):
-    """All six simulator variants, the task-default plan (measured final goal error, MPC vs open
-    loop, m: mujoco 0.002 / 0.05, mujoco_stiff 0.009 / 0.10, mujoco_soft 0.31 (falls) / 0.11+,
-    mujoco_elliptic 0.005, smooth 0.001, spring_damper 0.018). Asserted: MPC ends within 5 cm
-    and at least 3× closer than open loop everywhere except ``mujoco_soft``, whose 50-ms ground
-    sinks the foot by centimetres and makes the hopper fall (reported, not hidden)."""
+    """All six simulator variants, the task-default plan. Open loop falls in every one (at
+    0.52–0.85 s; it often falls *forward onto* the goal, so its x error at the fall says little:
+    5 mm under ``mujoco_stiff``). MPC never falls or leaves the plan by 0.25 m and ends within
+    5 cm (measured 1–18 mm) everywhere except under ``mujoco_soft``, whose 50-ms ground sinks the
+    foot by centimetres: there it only postpones the divergence (1.2 s against 0.82 s; reported,
+    not hidden)."""
     for variant in envs.SIM_CONTACTS:
-        mpc = replay(plan_default, "mpc", variant, stop_on_divergence=False).metrics
+        mpc = replay(plan_default, "mpc", variant).metrics
         ol = replay(plan_default, "open_loop", variant, stop_on_divergence=False).metrics
+        assert ol["stop_reason"] == "fallen", (variant, ol["stop_reason"])
         if variant == "mujoco_soft":
+            assert mpc["time_to_divergence_s"] is None or mpc["time_to_divergence_s"] > ol["time_to_divergence_s"]
             continue
-        assert mpc["final_goal_error_m"] < 0.05, (variant, mpc["final_goal_error_m"])
-        assert mpc["final_goal_error_m"] < ol["final_goal_error_m"] / 3, (variant, mpc, ol)
+        assert not mpc["stopped"] and mpc["final_goal_error_m"] < 0.05, (variant, mpc["final_goal_error_m"])
 
 
 def test_ilqr_refinement_lowers_its_cost_and_is_replayed(plan_default):

@@ -245,14 +245,17 @@ def rl_row(run_dir: Path, evaluate_missing: bool = True, sim_contacts=None, seed
     wall = _f(info.get("wall_clock_s"))
     steps = info.get("env_steps")
     source = run_dir.name
-    parent = info.get("parent") or {}
-    if parent.get("run") and wall is not None and steps is not None:
-        # a continuation: count the parent's training too
-        pwall = _f(parent.get("wall_clock_s_total"))
-        if pwall is not None and parent.get("env_steps") is not None:
+    if wall is not None and steps is not None:
+        # a continuation (--init-from): count the training of the whole chain of parents
+        chain = _parents(run_dir)
+        for pdir, pinfo, used_steps in chain:
+            pwall = _f(pinfo.get("wall_clock_s"))
+            if pwall is None:
+                break
             wall += pwall
-            steps += int(parent["env_steps"])
-            source += f" (continues {Path(parent['run']).name})"
+            steps += int(used_steps)
+        if chain:
+            source += " (continues " + " ← ".join(p.name for p, _, _ in chain) + ")"
     return {"robot": info["robot"], "method": info["algo"].upper(), "source": source,
             "compute_s": wall,
             "compute": f"training {wall / 60:.1f} min" if wall is not None else "n/a",
@@ -267,6 +270,25 @@ def rl_row(run_dir: Path, evaluate_missing: bool = True, sim_contacts=None, seed
             "mean_cost_J": _mean(r["cost_J"] for r in rows), "cost_is_plan_cost": False,
             "mean_effort": _mean(r.get("effort") for r in rows),
             "horizon_s": res.get("horizon_s")}
+
+
+def _parents(run_dir: Path) -> list[tuple[Path, dict, int]]:
+    """The runs ``run_dir`` continues, nearest first: (folder, its train.json, the env steps of it
+    that were used — its own, or up to the checkpoint the child started from)."""
+    out, seen = [], {run_dir.resolve()}
+    info = json.loads((run_dir / "train.json").read_text())
+    while True:
+        parent = info.get("parent") or {}
+        if not parent.get("run"):
+            return out
+        pdir = Path(parent["run"])
+        if pdir.resolve() in seen or not (pdir / "train.json").is_file():
+            return out
+        seen.add(pdir.resolve())
+        pinfo = json.loads((pdir / "train.json").read_text())
+        used = parent.get("env_steps", pinfo.get("env_steps", 0))
+        out.append((pdir, pinfo, int(used or 0)))
+        info = pinfo
 
 
 def superseded(runs: list[Path]) -> set[Path]:
