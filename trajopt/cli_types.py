@@ -45,3 +45,16 @@ def node_count(text: str) -> int:
     if value < 2:
         raise argparse.ArgumentTypeError(f"nodes must be at least 2, got {value}")
     return value
+
+
+def name_list(allowed, what: str):
+    """argparse type: a comma list of names, each one of ``allowed`` (the error names them)."""
+    allowed = list(allowed)
+
+    def parse(text: str) -> list[str]:
+        names = [t.strip() for t in text.split(",") if t.strip()]
+        bad = [n for n in names if n not in allowed] or ([] if names else [text])
+        if bad:
+            raise argparse.ArgumentTypeError(f"unknown {what} {bad[0]!r}; allowed: {', '.join(allowed)}")
+        return names
+    return parse

@@ -17,7 +17,7 @@ import json
 import sys
 from pathlib import Path
 
-from trajopt.cli_types import EXIT_FAILED, EXIT_OK, EXIT_USAGE, UsageError
+from trajopt.cli_types import EXIT_FAILED, EXIT_OK, EXIT_USAGE, UsageError, name_list
 from trajopt.cli_types import Parser as _Parser
 from trajopt.cli_types import positive as _positive
 
@@ -45,9 +45,9 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("--all", action="store_true", help="all three robots")
     s.add_argument("--out", default="results", help="output folder (default results/)")
     s.add_argument("--quick", action="store_true", help="only the soft Hermite-Simpson plan")
-    s.add_argument("--controllers", type=_names(CONTROLLERS, "controller"), default=None, metavar="A,B",
+    s.add_argument("--controllers", type=name_list(CONTROLLERS, "controller"), default=None, metavar="A,B",
                    help="comma list (default: open_loop,pd,tvlqr,mpc)")
-    s.add_argument("--sim-contacts", type=_names(envs.SIM_CONTACTS, "sim contact"), default=None, metavar="A,B",
+    s.add_argument("--sim-contacts", type=name_list(envs.SIM_CONTACTS, "sim contact"), default=None, metavar="A,B",
                    help="comma list (default: all six)")
     s.add_argument("--no-plots", action="store_true")
     s.add_argument("--solve-timeout", type=_positive, default=None, help="seconds per solve (900)")
@@ -58,17 +58,6 @@ def build_parser() -> argparse.ArgumentParser:
     d.add_argument("--no-video", action="store_true")
     d.add_argument("--json", action="store_true")
     return p
-
-
-def _names(allowed, what):
-    """argparse type: a comma list of names from ``allowed``."""
-    def parse(text: str) -> list[str]:
-        names = [t.strip() for t in text.split(",") if t.strip()]
-        bad = [n for n in names if n not in allowed] or ([] if names else [text])
-        if bad:
-            raise argparse.ArgumentTypeError(f"unknown {what} {bad[0]!r}; allowed: {', '.join(allowed)}")
-        return names
-    return parse
 
 
 # --------------------------------------------------------------------------- replay

@@ -40,7 +40,7 @@ import time
 import numpy as np
 
 from validate.controllers.tvlqr import (_CACHE, _CACHE_SIZE, DEFAULT_WEIGHTS, TVLQR, com_weights,
-                                        plan_fingerprint, weight_matrices)
+                                        linearize_along, plan_fingerprint, weight_matrices)
 from validate.sim import FD_EPS, Linearizer
 
 REFINE_TERMINAL_SCALE = 100.0
@@ -150,16 +150,6 @@ class ILQR(TVLQR):
             Qk = np.repeat(Q[None], X_ref.shape[0], axis=0)
         return Qk, R, Qf, xT
 
-    def _linearize_all(self, lin, X, U):
-        T = U.shape[0]
-        A = np.zeros((T, lin.nx, lin.nx))
-        B = np.zeros((T, lin.nx, lin.nu))
-        for k in range(T):
-            if k % self.every == 0:
-                Ak, Bk = lin(X[k], U[k])
-            A[k], B[k] = Ak, Bk
-        return A, B
-
     # ------------------------------------------------------------------ the refinement
     def refine_plan(self, plan, env, t, X_ref, U_ref):
         """(x* (T+1, nx), u* (T, nu), info): the iLQR refinement of the module docstring."""
@@ -191,7 +181,7 @@ class ILQR(TVLQR):
         J0, mu, it, reason = J, 1e-6, 0, "iterations"
         history = [J]
         for it in range(1, self.iterations + 1):
-            A, B = self._linearize_all(lin, X, U)
+            A, B = linearize_along(lin, X, U, self.every)
             accepted = False
             while mu <= 1e10:
                 back = backward_pass(A, B, X, U, X_ref, U_ref, Qk, R, Qf, xT, mu, lo, hi)

@@ -30,7 +30,7 @@ import time
 import numpy as np
 
 from validate.controllers.ilqr import ALPHAS, backward_pass, rollout
-from validate.controllers.tvlqr import TVLQR, com_weights, weight_matrices
+from validate.controllers.tvlqr import TVLQR, com_weights, linearize_along, weight_matrices
 from validate.sim import FD_EPS, Linearizer
 
 
@@ -129,12 +129,7 @@ class MPC(TVLQR):
             self.k0, self.Xs, self.Us, self.Gs = k, Xn, Un, G
             return
         for _ in range(self.first_iterations if self.Us is None else self.iterations):
-            A = np.zeros((H, self.lin.nx, self.lin.nx))
-            B = np.zeros((H, self.lin.nx, self.lin.nu))
-            for j in range(H):
-                if j % self.every == 0:
-                    Aj, Bj = self.lin(X[j], U[j])
-                A[j], B[j] = Aj, Bj
+            A, B = linearize_along(self.lin, X, U, self.every)
             accepted = False
             while self.mu <= 1e8 and not accepted:
                 back = backward_pass(A, B, X, U, Xr, Ur, Qw, R, PT, xT, self.mu, self.lo, self.hi)

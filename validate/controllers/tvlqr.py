@@ -142,6 +142,19 @@ def com_weights(model, X: np.ndarray, Q: np.ndarray, Qf: np.ndarray):
     return out[:-1], out[-1]
 
 
+def linearize_along(lin: Linearizer, X: np.ndarray, U: np.ndarray, every: int = 1):
+    """(A (T, nx, nx), B (T, nx, nu)) of ``lin`` at (X_k, U_k), k < T = len(U); with ``every`` > 1
+    only every ``every``-th step is linearised and the Jacobians are held in between."""
+    T = U.shape[0]
+    A = np.zeros((T, lin.nx, lin.nx))
+    B = np.zeros((T, lin.nx, lin.nu))
+    for k in range(T):
+        if k % every == 0:
+            Ak, Bk = lin(X[k], U[k])
+        A[k], B[k] = Ak, Bk
+    return A, B
+
+
 def riccati(A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarray, Qf: np.ndarray) -> np.ndarray:
     """Gains K (T, nu, nx) of the finite-horizon discrete LQR over A (T, nx, nx), B (T, nx, nu);
     Q is (nx, nx) or per step (T, nx, nx)."""
@@ -196,15 +209,7 @@ class TVLQR(Controller):
 
     def linearize(self, env, X_ref, U_ref):
         """(A (T, nx, nx), B (T, nx, nu)) along the reference, every ``self.every`` steps."""
-        lin = Linearizer(env, eps=self.eps)
-        T = X_ref.shape[0]
-        A = np.zeros((T, lin.nx, lin.nx))
-        B = np.zeros((T, lin.nx, lin.nu))
-        for k in range(T):
-            if k % self.every == 0:
-                Ak, Bk = lin(X_ref[k], U_ref[k])
-            A[k], B[k] = Ak, Bk
-        return A, B
+        return linearize_along(Linearizer(env, eps=self.eps), X_ref, U_ref, self.every)
 
     def compute_gains(self, env, X_ref, U_ref):
         Q, R, Qf = weight_matrices(env.model, self.weights, env.dt)

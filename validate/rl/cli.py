@@ -25,7 +25,7 @@ from pathlib import Path
 
 import assets
 from envs.contact_variants import SIM_CONTACTS
-from trajopt.cli_types import EXIT_OK, EXIT_USAGE, UsageError
+from trajopt.cli_types import EXIT_OK, EXIT_USAGE, UsageError, name_list
 from trajopt.cli_types import Parser as _Parser
 from trajopt.cli_types import positive as _pos_float
 from validate.rl import ALGOS
@@ -86,16 +86,6 @@ def _curriculum(text: str) -> tuple[float, float]:
     if not (math.isfinite(h0) and 0.0 < frac <= 1.0):
         raise argparse.ArgumentTypeError(f"{text!r}: need a finite HI0 and 0 < FRACTION <= 1")
     return h0, frac
-
-
-def _trackers(text: str) -> list[str]:
-    from validate.controllers import CONTROLLERS
-
-    names = [t.strip() for t in text.split(",") if t.strip()]
-    bad = [n for n in names if n not in CONTROLLERS] or ([] if names else [text])
-    if bad:
-        raise argparse.ArgumentTypeError(f"unknown controller {bad[0]!r}; allowed: {', '.join(CONTROLLERS)}")
-    return names
 
 
 def _goal_starts(text: str) -> tuple[float, float]:
@@ -169,7 +159,9 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--plans", nargs="*", default=None, help="plan files to replay if no study CSV")
     c.add_argument("--out", default="results/rl/compare", help="writes <out>.md and <out>.csv")
     c.add_argument("--no-evaluate", action="store_true", help="skip runs that have no eval.json")
-    c.add_argument("--trackers", type=_trackers, default=["tvlqr", "mpc"], metavar="A,B",
+    from validate.controllers import CONTROLLERS
+
+    c.add_argument("--trackers", type=name_list(CONTROLLERS, "controller"), default=["tvlqr", "mpc"], metavar="A,B",
                    help="controllers of the planner rows (default tvlqr,mpc)")
     c.add_argument("--json", action="store_true")
     return p
