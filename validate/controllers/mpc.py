@@ -19,9 +19,9 @@ warm-started from the previous solution shifted by ``replan`` steps (its tail fr
 the TVLQR gains); the first solve gets ``first_iterations``. Between re-plans the controller applies
 the solution's locally optimal feedback law ``u_j = u*_j + G_j (x_j − x*_j)``.
 
-Cost (planar hopper, 2 s plan, ``mujoco``): ~200 solves of 150 linearisations each
-(``mjd_transitionFD``) — seconds per replay, where TVLQR needs 0.2 s; ``describe()`` reports the
-solve count and time.
+Cost (planar hopper, 2 s plan, ``mujoco``): 200 solves of 150 linearisations each
+(``mjd_transitionFD``) — 15 s per replay on an idle machine (``benchmarks.bench_replay``), where
+TVLQR needs 0.1 s of gains; ``describe()`` reports the solve count and time.
 """
 from __future__ import annotations
 
