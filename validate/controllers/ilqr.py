@@ -223,7 +223,6 @@ class ILQR(TVLQR):
 
     # ------------------------------------------------------------------ Controller API
     def prepare(self, plan, env, t, X_ref, U_ref):
-        self.plan_X_ref, self.plan_U_ref = X_ref, U_ref
         key = ("ilqr", plan_fingerprint(plan), env.robot, env.sim_contact, float(env.dt), len(t), float(t[0]),
                self.every, self.eps, self.track, tuple(sorted(self.weights.items())), self.iterations,
                self.tol, self.refine_contact, self.refine_terminal_scale)
