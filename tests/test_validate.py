@@ -18,7 +18,7 @@ import envs
 from trajopt.trajectory import Trajectory
 from validate import metrics as M
 from validate.controllers import CONTROLLERS, get_controller
-from validate.replay import ReplayError, interval_defects, replay
+from validate.replay import ReplayError, interval_defects, prepare_controller, replay
 from validate.sim import Linearizer, Recorder, make_env
 
 FINE_NODES = 180
@@ -212,10 +212,8 @@ def test_ilqr_refinement_lowers_its_cost_and_is_replayed(plan_default):
     assert ref["cost_final"] < 0.2 * ref["cost_initial"], ref
     ctrl = get_controller("ilqr")
     env = make_env("planar_hopper", "mujoco", goal=plan_default.meta.get("goal"))
-    n = len(res.sim_trajectory.t) - 1
-    t = plan_default.t[0] + np.arange(n + 1) * env.dt
-    q, v, u = plan_default.sample(t)
-    ctrl.prepare(plan_default, env, t[:n], np.concatenate((q, v), axis=1)[:n], u[:n])
+    n = prepare_controller(ctrl, plan_default, env)[0]
+    assert n == len(res.sim_trajectory.t) - 1
     assert np.max(np.abs(ctrl.X_ref[:, :2] - res.sim_trajectory.q[:n, :2])) < 1e-6
 
 

@@ -77,6 +77,45 @@ def load_plan(path: str | Path, robot: str | None = None) -> Trajectory:
     return plan
 
 
+def prepare_controller(ctrl, plan: Trajectory, env):
+    """Sample the plan at the env's steps and let ``ctrl`` do its offline work on it.
+
+    Returns ``(n, t (n+1,), X_ref (n+1, 2 nv), prepare_s)``: n = ⌊duration / dt⌋ steps, the
+    step times t_k = t_0 + k·dt, the reference states x_plan(t_k) (the scheme's own interpolant)
+    and the wall-clock of ``ctrl.prepare`` (which sees the first n samples and controls)."""
+    dt = env.dt
+    n = int(math.floor(plan.duration / dt + 1e-9))
+    t = plan.t[0] + np.arange(n + 1) * dt
+    qr, vr, ur = plan.sample(t)
+    X_ref = np.concatenate((qr, vr), axis=1)
+    t0 = time.perf_counter()
+    ctrl.prepare(plan, env, t[:n], X_ref[:n], ur[:n])
+    return n, t, X_ref, time.perf_counter() - t0
+
+
+def start_at_plan(env, plan: Trajectory, t: np.ndarray, **meta) -> Recorder:
+    """Put ``env`` at the plan's first state and return a Recorder started at ``t[0]``."""
+    env.reset(seed=0)
+    env.set_state(plan.q[0], plan.v[0])
+    rec = Recorder(env, meta=meta) if meta else Recorder(env)
+    rec.start(float(t[0]))
+    return rec
+
+
+def controlled_step(env, ctrl, k: int, warnings0: int):
+    """Step k: the controller's output at the current state, clipped to ``ctrlrange`` and held for
+    one env step. Returns ``(u, stop reason or None, stop step)``: ``nan`` for a non-finite
+    control (stop step k, nothing simulated), else :func:`validate.sim.checked_step`'s reason
+    (stop step k + 1)."""
+    lo, hi = env.model.actuator_ctrlrange.T
+    x = np.concatenate((env.data.qpos, env.data.qvel))
+    u = np.clip(ctrl.control(k, x), lo, hi)
+    if not np.all(np.isfinite(u)):
+        return u, "nan", k
+    _, reason = checked_step(env, u, warnings0)
+    return u, reason, k + 1
+
+
 def replay(plan: Trajectory, controller: str = "open_loop", sim_contact: str = "mujoco",
            controller_options: dict | None = None, divergence_threshold_m: float = M.DIVERGENCE_THRESHOLD_M,
            stop_on_divergence: bool = True, env=None, plan_name: str | None = None) -> ReplayResult:
@@ -110,32 +149,17 @@ def replay(plan: Trajectory, controller: str = "open_loop", sim_contact: str = "
         raise ReplayError(f"env is {env.robot}/{env.sim_contact}, the replay needs {robot}/{sim_contact}")
 
     dt = env.dt
-    n = int(math.floor(plan.duration / dt + 1e-9))
-    t = plan.t[0] + np.arange(n + 1) * dt
-    qr, vr, ur = plan.sample(t)
-    X_ref = np.concatenate((qr, vr), axis=1)
-    lo, hi = env.model.actuator_ctrlrange.T.copy()
-    t_prep = time.perf_counter()
-    ctrl.prepare(plan, env, t[:n], X_ref[:n], ur[:n])
-    prepare_s = time.perf_counter() - t_prep
-
-    env.reset(seed=0)
-    env.set_state(plan.q[0], plan.v[0])
-    rec = Recorder(env)
-    rec.start(float(t[0]))
+    n, t, X_ref, prepare_s = prepare_controller(ctrl, plan, env)
+    qr = X_ref[:, :env.model.nq]
+    rec = start_at_plan(env, plan, t)
     base = M.kinematics(robot).base_dofs
     stop_reason, stop_k = None, None
     t_sim = time.perf_counter()
     warnings0 = env.mujoco_warnings()
     for k in range(n):
-        x = np.concatenate((env.data.qpos, env.data.qvel))
-        u = np.clip(ctrl.control(k, x), lo, hi)
-        if not np.all(np.isfinite(u)):
-            stop_reason, stop_k = "nan", k
-            break
-        _, reason = checked_step(env, u, warnings0)
+        u, reason, k_stop = controlled_step(env, ctrl, k, warnings0)
         if reason is not None:
-            stop_reason, stop_k = reason, k + 1
+            stop_reason, stop_k = reason, k_stop
             break
         rec.step(u)
         if env.fallen():

@@ -212,8 +212,9 @@ class ILQR(TVLQR):
                 break
         if renv is not env:
             renv.close()
-        nv = env.model.nv
-        base = [i for i in range(nv) if i in _base_slides(env.model)]
+        from validate.metrics import kinematics
+
+        base = kinematics(env.robot).base_dofs
         info = {"iterations": it, "stop": reason, "cost_initial": J0, "cost_final": J,
                 "refine_contact": renv.sim_contact if renv is not env else env.sim_contact,
                 "refine_du_rms": np.sqrt(np.mean((U - U_ref) ** 2, axis=0)).tolist(),
@@ -248,13 +249,6 @@ class ILQR(TVLQR):
         out.update(iterations=self.iterations, tol=self.tol, refine_terminal_scale=self.refine_terminal_scale,
                    refine={k: v for k, v in self.refine.items() if k != "cost_history"})
         return out
-
-
-def _base_slides(model) -> set:
-    import mujoco
-
-    return {int(model.jnt_dofadr[j]) for j in range(model.njnt) if int(model.jnt_bodyid[j]) == 1
-            and int(model.jnt_type[j]) == int(mujoco.mjtJoint.mjJNT_SLIDE)}
 
 
 __all__ = ["ILQR", "DEFAULT_WEIGHTS"]

@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import sys
 from pathlib import Path
 
@@ -27,6 +26,7 @@ import assets
 from envs.contact_variants import SIM_CONTACTS
 from trajopt.cli_types import EXIT_OK, EXIT_USAGE, UsageError, name_list
 from trajopt.cli_types import Parser as _Parser
+from trajopt.cli_types import finite as _finite
 from trajopt.cli_types import positive as _pos_float
 from validate.rl import ALGOS
 
@@ -48,11 +48,8 @@ def _nonneg_int(text: str) -> int:
 
 
 def _nonneg_float(text: str) -> float:
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-    if not (math.isfinite(v) and v >= 0):
+    v = _finite(text)
+    if v < 0:
         raise argparse.ArgumentTypeError(f"must be a finite number >= 0, got {text}")
     return v
 
@@ -68,32 +65,32 @@ def _variants(text: str) -> list[str]:
     return names
 
 
-def _range(text: str) -> tuple[float, float]:
+def _pair(text: str, spec: str) -> tuple[float, float]:
+    """Two finite numbers "A,B"; ``spec`` names them in the error (e.g. "LO,HI (two numbers, m)")."""
     try:
-        lo, hi = (float(v) for v in text.split(","))
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not LO,HI (two numbers, m)") from None
-    if not (math.isfinite(lo) and math.isfinite(hi) and lo <= hi):
+        a, b = (_finite(v) for v in text.split(","))
+    except (ValueError, argparse.ArgumentTypeError):
+        raise argparse.ArgumentTypeError(f"{text!r} is not {spec}") from None
+    return a, b
+
+
+def _range(text: str) -> tuple[float, float]:
+    lo, hi = _pair(text, "LO,HI (two finite numbers, m)")
+    if not lo <= hi:
         raise argparse.ArgumentTypeError(f"{text!r}: need finite LO <= HI")
     return lo, hi
 
 
 def _curriculum(text: str) -> tuple[float, float]:
-    try:
-        h0, frac = (float(v) for v in text.split(","))
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not HI0,FRACTION (two numbers)") from None
-    if not (math.isfinite(h0) and 0.0 < frac <= 1.0):
+    h0, frac = _pair(text, "HI0,FRACTION (two finite numbers)")
+    if not 0.0 < frac <= 1.0:
         raise argparse.ArgumentTypeError(f"{text!r}: need a finite HI0 and 0 < FRACTION <= 1")
     return h0, frac
 
 
 def _goal_starts(text: str) -> tuple[float, float]:
-    try:
-        p, v = (float(x) for x in text.split(","))
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not P,V (a probability and a speed in m/s)") from None
-    if not (0.0 <= p <= 1.0 and math.isfinite(v) and v >= 0):
+    p, v = _pair(text, "P,V (a probability and a speed in m/s)")
+    if not (0.0 <= p <= 1.0 and v >= 0):
         raise argparse.ArgumentTypeError(f"{text!r}: need 0 <= P <= 1 and a finite V >= 0")
     return p, v
 

@@ -109,39 +109,22 @@ def plan_rollout(plan, controller: str = "tvlqr", sim_contact: str = "mujoco",
     Returns ``(trajectory, info)`` with ``info["prepare_time_s"]`` (the controller's offline
     work: for TVLQR the linearisation along the plan and the Riccati sweep) and ``fell_at_s``.
     """
-    import time
-
     from validate.controllers import get_controller
-    from validate.replay import check_plan
-    from validate.sim import Recorder, checked_step, make_env
+    from validate.replay import check_plan, controlled_step, prepare_controller, start_at_plan
+    from validate.sim import make_env
 
     robot = check_plan(plan)
     env = make_env(robot, sim_contact, goal=plan.meta.get("goal"))
     ctrl = get_controller(controller, **(controller_options or {}))
     dt = env.dt
-    n = int(math.floor(plan.duration / dt + 1e-9))
-    t = plan.t[0] + np.arange(n + 1) * dt
-    qr, vr, ur = plan.sample(t)
-    X_ref = np.concatenate((qr, vr), axis=1)
-    lo, hi = env.model.actuator_ctrlrange.T.copy()
-    t0 = time.perf_counter()
-    ctrl.prepare(plan, env, t[:n], X_ref[:n], ur[:n])
-    prepare_s = time.perf_counter() - t0
-    env.reset(seed=0)
-    env.set_state(plan.q[0], plan.v[0])
-    rec = Recorder(env, meta={"controller": controller})
-    rec.start(float(t[0]))
+    n, t, _, prepare_s = prepare_controller(ctrl, plan, env)
+    rec = start_at_plan(env, plan, t, controller=controller)
     warnings0 = env.mujoco_warnings()
     fell, stop_reason, stop_k = None, None, None
     for k in range(n):
-        x = np.concatenate((env.data.qpos, env.data.qvel))
-        u = np.clip(ctrl.control(k, x), lo, hi)
-        if not np.all(np.isfinite(u)):
-            stop_reason, stop_k = "nan", k
-            break
-        _, reason = checked_step(env, u, warnings0)
+        u, reason, k_stop = controlled_step(env, ctrl, k, warnings0)
         if reason is not None:
-            stop_reason, stop_k = reason, k + 1
+            stop_reason, stop_k = reason, k_stop
             break
         rec.step(u)
         if fell is None and env.fallen():

@@ -57,7 +57,6 @@ also run the full horizon and record when the robot fell (``validate.rl.rollout`
 from __future__ import annotations
 
 import gymnasium as gym
-import mujoco
 import numpy as np
 
 import assets
@@ -144,18 +143,14 @@ class RestBonus(gym.Wrapper):
 
     def __init__(self, env: gym.Env, bonus: float):
         super().__init__(env)
-        from envs.contact_variants import foot_geom_ids, foot_site_ids
-        from validate.metrics import CONTACT_GAP_M, STANDING_SPEED, SUCCESS_RADIUS_M
+        from validate.metrics import CONTACT_GAP_M, STANDING_SPEED, SUCCESS_RADIUS_M, kinematics
 
         if not (np.isfinite(bonus) and bonus > 0):
             raise ValueError(f"rest_bonus must be a positive number per second, got {bonus!r}")
         base = env.unwrapped
-        m = base.model
+        kin = kinematics(base.robot)  # the metrics' own foot sites, radii and base slides
         self.bonus = float(bonus)
-        self._sites = foot_site_ids(m)
-        self._radius = m.geom_size[foot_geom_ids(m), 0].copy()
-        self._base_dofs = [int(m.jnt_dofadr[j]) for j in range(m.njnt) if int(m.jnt_bodyid[j]) == 1
-                           and int(m.jnt_type[j]) == int(mujoco.mjtJoint.mjJNT_SLIDE)]
+        self._sites, self._radius, self._base_dofs = kin.sites, kin.radius, kin.base_dofs
         self._goal_dofs = list(base.task.goal_dofs)
         self._radius_ok, self._speed, self._gap = SUCCESS_RADIUS_M, STANDING_SPEED, CONTACT_GAP_M
 
@@ -182,9 +177,9 @@ class GoalStarts(gym.Wrapper):
             raise ValueError(f"goal_starts needs 0 <= p <= 1 and v >= 0, got ({p!r}, {v!r})")
         self.p, self.v = float(p), float(v)
         base = env.unwrapped
-        m = base.model
-        self._slides = [int(m.jnt_dofadr[j]) for j in range(m.njnt) if int(m.jnt_bodyid[j]) == 1
-                        and int(m.jnt_type[j]) == int(mujoco.mjtJoint.mjJNT_SLIDE)]
+        from validate.metrics import kinematics
+
+        self._slides = kinematics(base.robot).base_dofs
         self._rng = np.random.default_rng(seed)
 
     def reset(self, *, seed=None, options=None):
