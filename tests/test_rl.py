@@ -302,3 +302,40 @@ def test_rest_bonus_pays_the_success_condition_and_goal_starts_stand_on_the_goal
     base.set_state(q + np.r_[0.1, 0, 0, 0, 0], v)
     _, r, _, _, info = env.step(hold)
     assert info["rest_bonus"] == 0.0 and r == info["reward_goal"] + info["reward_ctrl"]
+
+
+def test_plan_starts_put_the_robot_on_the_plan_shifted_to_the_episode_goal(tmp_path):
+    """PlanStarts(p=1): each episode starts at one of the plan's states sampled at the env's step
+    times (``plan_start_s`` = k·dt), moved along x by (episode goal − plan goal); the rest of the
+    state is the plan's, and the observation's goal offset is the plan's offset to its own goal.
+    Also: a plan of another robot is refused from the command line (one line, exit 2)."""
+    from validate.rl.rollout import rollout
+    from validate.rl.policy import ConstantPolicy
+    from validate.rl.wrappers import make_env
+
+    rec, _ = rollout(ConstantPolicy.zeros("planar_hopper"), "planar_hopper", horizon_s=0.6,
+                     reset_noise_scale=0.0, frame_skip=1)
+    plan = _zero_plan(rec)
+    path = plan.save(tmp_path / "plan.npz")
+    plan_goal = float(plan.meta["goal"][0])
+    env = make_env("planar_hopper", goal=[0.7], plan_starts=(str(path), 1.0), normalize_action=False)
+    base = env.unwrapped
+    times = set()
+    for seed in range(8):
+        obs, info = env.reset(seed=seed)
+        s = info["plan_start_s"]
+        times.add(s)
+        q, v, _ = plan.sample(s)
+        assert s == pytest.approx(round(s / base.dt) * base.dt, abs=1e-12) and 0 <= s <= plan.duration
+        assert base.data.qpos[0] == pytest.approx(q[0, 0] + 0.7 - plan_goal, abs=1e-12)
+        assert np.allclose(base.data.qpos[1:], q[0, 1:], atol=1e-12) and np.allclose(base.data.qvel, v[0], atol=1e-12)
+        assert obs[-1] == pytest.approx(plan_goal - q[0, 0], abs=1e-12)
+    assert len(times) >= 4  # not always the same state
+
+    other, _ = rollout(ConstantPolicy.zeros("biped"), "biped", horizon_s=0.2, reset_noise_scale=0.0)
+    bad = _zero_plan(other).save(tmp_path / "biped.npz")
+    proc = _cli("train", "--robot", "planar_hopper", "--algo", "ppo", "--plan-starts", f"{bad},0.5")
+    lines = [ln for ln in proc.stderr.splitlines() if ln.strip() and "Warn" not in ln and "gym.logger" not in ln]
+    assert proc.returncode == 2 and len(lines) == 1 and "biped" in lines[0], proc.stderr
+    proc = _cli("train", "--robot", "planar_hopper", "--algo", "ppo", "--plan-starts", f"{path},1.5")
+    assert proc.returncode == 2 and "plan-starts" in proc.stderr

@@ -95,6 +95,17 @@ def _goal_starts(text: str) -> tuple[float, float]:
     return p, v
 
 
+def _plan_starts(text: str) -> tuple[str, float]:
+    path, sep, prob = text.rpartition(",")
+    try:
+        p = _finite(prob)
+    except (ValueError, argparse.ArgumentTypeError):
+        p = None
+    if not sep or not path or p is None or not 0.0 <= p <= 1.0:
+        raise argparse.ArgumentTypeError(f"{text!r} is not PLAN.npz,P (a plan file and a probability 0 <= P <= 1)")
+    return path, p
+
+
 def _value(text: str):
     try:
         return json.loads(text)
@@ -126,6 +137,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="training reward + B per second standing on the goal (graded in speed; 0: off)")
     t.add_argument("--goal-starts", type=_goal_starts, default=None, metavar="P,V",
                    help="training: a fraction P of the episodes starts standing on the goal, base speed up to V m/s")
+    t.add_argument("--plan-starts", type=_plan_starts, default=None, metavar="PLAN.npz,P",
+                   help="training: a fraction P of the episodes starts on the plan at a random time")
     t.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                    help="override a hyperparameter (JSON value), e.g. --set learning_rate=1e-4")
     t.add_argument("--eval-every", type=_nonneg_int, default=None, help="agent steps between evaluations (0: off)")
@@ -202,6 +215,15 @@ def cmd_train(args) -> int:
         env_over["rest_bonus"] = args.rest_bonus
     if args.goal_starts is not None:
         env_over["goal_starts"] = list(args.goal_starts)
+    if args.plan_starts is not None:
+        from validate.rl.wrappers import load_plan_for
+
+        path, prob = args.plan_starts
+        try:
+            load_plan_for(args.robot, path)
+        except ValueError as exc:
+            raise UsageError(f"--plan-starts: {exc}".replace("plan_starts: ", "")) from None
+        env_over["plan_starts"] = [str(Path(path).resolve()), prob]
     if args.goal_curriculum is not None:
         if args.goal_range is None:
             raise UsageError("--goal-curriculum needs --goal-range")

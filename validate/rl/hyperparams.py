@@ -96,10 +96,10 @@ DEFAULTS = {
 ENV_DEFAULTS = {
     "ppo": dict(max_episode_steps=500, action_repeat=4, normalize_obs=True, normalize_reward=False,
                 goal_range=(0.0, 1.2), goal_curriculum=None, respawn_on_fall=True,
-                rest_bonus=0.0, goal_starts=None),
+                rest_bonus=0.0, goal_starts=None, plan_starts=None),
     "sac": dict(max_episode_steps=500, action_repeat=4, normalize_obs=True, normalize_reward=False,
                 goal_range=(0.0, 1.2), goal_curriculum=None, respawn_on_fall=True,
-                rest_bonus=0.0, goal_starts=None),
+                rest_bonus=0.0, goal_starts=None, plan_starts=None),
 }
 
 #: per-robot overrides {robot: {algo: {key: value}}}

@@ -308,7 +308,7 @@ def train(robot: str, algo: str, timesteps: int | None = None, seed: int = 0,
                       action_repeat=env_cfg["action_repeat"], goal_range=goal_range,
                       respawn_on_fall=bool(env_cfg.get("respawn_on_fall", False)),
                       rest_bonus=float(env_cfg.get("rest_bonus", 0.0)),
-                      goal_starts=env_cfg.get("goal_starts"))
+                      goal_starts=env_cfg.get("goal_starts"), plan_starts=env_cfg.get("plan_starts"))
     venv = make_vec_env(lambda: make_env(robot, sim_contact, train=True, **wrapper_kw), n_envs=n,
                         seed=seed, monitor_dir=str(run_dir / "monitor"), vec_env_cls=DummyVecEnv)
     if init_from is not None and (env_cfg["normalize_obs"] or env_cfg["normalize_reward"]):

@@ -43,6 +43,14 @@
    with starts only at the task's start, PPO met the "stand still on the goal" states only at
    the end of a successful hop, and kept hopping in place (runs ``r8``, ``r9``).
 
+7. :class:`PlanStarts` (optional, ``plan_starts=(plan.npz, p)``) — *reference-state
+   initialisation* (Peng et al., DeepMimic, 2018) from a planned trajectory: with probability
+   ``p`` a training episode starts at the plan's state at a uniformly drawn time of its horizon,
+   shifted along the goal axes so that the plan's goal falls on the episode's goal (the robots
+   are translation invariant on flat ground). The planner's knowledge enters only as a
+   start-state distribution — mid-flight, landing and settling states are practised from the
+   first update instead of after a hop has been discovered; the reward is untouched.
+
 Training episodes (``train=True``) run with ``terminate_when_fallen=False`` — this is a change of
 the *episode* definition, not of the reward. The env's reward is a pure cost
 (``−(x − x_goal)ᵀQ(x − x_goal)·dt − effort``, always ≤ 0): with termination on a fall, the
@@ -198,6 +206,55 @@ class GoalStarts(gym.Wrapper):
         return obs, info
 
 
+class PlanStarts(gym.Wrapper):
+    """With probability ``p`` start the episode at the plan's state at a uniform random time
+    (item 7 of the module docstring). The plan is sampled once at the env's step times with its
+    own interpolant; the sampled state is shifted by (episode goal − plan goal) along the task's
+    goal axes. It wraps :class:`RandomGoal` and reads the goal the env was just reset to."""
+
+    def __init__(self, env: gym.Env, plan, p: float, seed: int | None = None):
+        super().__init__(env)
+        if not (0.0 <= p <= 1.0):
+            raise ValueError(f"plan_starts needs a probability 0 <= p <= 1, got {p!r}")
+        base = env.unwrapped
+        plan = load_plan_for(base.robot, plan)
+        n = int(np.floor(plan.duration / base.dt + 1e-9))
+        q, v, _ = plan.sample(plan.t[0] + np.arange(n + 1) * base.dt)
+        self._q, self._v = q, v
+        self._goal_dofs = list(base.task.goal_dofs)
+        self._plan_goal = base.task.check_goal(plan.meta.get("goal", base.task.goal))
+        self.p = float(p)
+        self._rng = np.random.default_rng(seed)
+
+    def reset(self, *, seed=None, options=None):
+        if seed is not None:
+            self._rng = np.random.default_rng(seed + 2)
+        obs, info = self.env.reset(seed=seed, options=options)
+        if self._rng.random() < self.p:
+            base = self.env.unwrapped
+            j = int(self._rng.integers(len(self._q)))
+            q, v = self._q[j].copy(), self._v[j].copy()
+            q[self._goal_dofs] += base.goal - self._plan_goal
+            base.set_state(q, v)
+            obs = base._get_obs()
+            info = dict(info, plan_start_s=float(j * base.dt))
+        return obs, info
+
+
+def load_plan_for(robot: str, plan):
+    """``plan`` (a Trajectory or a .npz path) checked to be a plan of ``robot``; ValueError if not."""
+    from trajopt.trajectory import Trajectory, TrajectoryError
+
+    if not isinstance(plan, Trajectory):
+        try:
+            plan = Trajectory.load(plan)
+        except (TrajectoryError, OSError) as exc:
+            raise ValueError(f"plan_starts: {exc}") from None
+    if plan.meta.get("robot") != robot:
+        raise ValueError(f"plan_starts: the plan is for {plan.meta.get('robot')!r}, not {robot!r}")
+    return plan
+
+
 class RandomGoal(gym.Wrapper):
     """Draw each episode's goal uniformly from ``[lo, hi]`` per goal axis (the wrapper's own
     seeded generator); passed to the env as ``reset(options={"goal": g})``."""
@@ -231,7 +288,7 @@ class RandomGoal(gym.Wrapper):
 def make_env(robot: str, sim_contact: str = "mujoco", *, train: bool = True, goal=None,
              max_episode_steps: int | None = None, action_repeat: int = 1,
              normalize_action: bool = True, goal_range=None, respawn_on_fall: bool = False,
-             rest_bonus: float = 0.0, goal_starts=None, **env_kwargs) -> gym.Env:
+             rest_bonus: float = 0.0, goal_starts=None, plan_starts=None, **env_kwargs) -> gym.Env:
     """The wrapped env of ``robot`` (see the module docstring).
 
     Args:
@@ -247,6 +304,8 @@ def make_env(robot: str, sim_contact: str = "mujoco", *, train: bool = True, goa
         respawn_on_fall: restart the robot at the start state after a fall (:class:`RespawnOnFall`).
         rest_bonus: per simulated second; > 0 adds :class:`RestBonus` (a declared reward change).
         goal_starts: (p, v): start a fraction p of the episodes on the goal (:class:`GoalStarts`).
+        plan_starts: (plan path or Trajectory, p): start a fraction p of the episodes on the plan
+            (:class:`PlanStarts`).
     """
     if sim_contact not in SIM_CONTACTS:
         raise ValueError(f"unknown sim_contact {sim_contact!r}; allowed: {', '.join(SIM_CONTACTS)}")
@@ -268,6 +327,8 @@ def make_env(robot: str, sim_contact: str = "mujoco", *, train: bool = True, goa
         env = RandomGoal(env, goal_range)
     if goal_starts is not None and goal_starts[0] > 0:
         env = GoalStarts(env, *goal_starts)
+    if plan_starts is not None and float(plan_starts[1]) > 0:
+        env = PlanStarts(env, plan_starts[0], float(plan_starts[1]))
     if action_repeat != 1:
         env = ActionRepeat(env, action_repeat)
     return env
