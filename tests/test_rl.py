@@ -339,3 +339,39 @@ def test_plan_starts_put_the_robot_on_the_plan_shifted_to_the_episode_goal(tmp_p
     assert proc.returncode == 2 and len(lines) == 1 and "biped" in lines[0], proc.stderr
     proc = _cli("train", "--robot", "planar_hopper", "--algo", "ppo", "--plan-starts", f"{path},1.5")
     assert proc.returncode == 2 and "plan-starts" in proc.stderr
+
+
+def test_learning_curves_read_the_periodic_evaluations(tmp_path):
+    """A real tiny PPO run with periodic evaluation: ``load_curve`` turns evals.csv into env steps
+    (agent steps × action repeat) with the logged metrics, ``first_reached`` picks the first row
+    with no fall and goal error ≤ 5 cm (or None), and ``rl curves`` writes the figure and
+    reports the same numbers as JSON; a run without evals.csv is a one-line exit 2."""
+    import csv as _csv
+
+    from validate.rl.curves import first_reached, load_curve
+    from validate.rl.train import train
+
+    run = tmp_path / "run"
+    train("planar_hopper", "ppo", 1024, seed=2, out=run, n_envs=2, overrides={"batch_size": 128, "n_epochs": 1},
+          eval_every=512, log_every_s=0, stream=open("/dev/null", "w"))
+    rows = list(_csv.DictReader(open(run / "evals.csv")))
+    c = load_curve(run)
+    repeat = json.loads((run / "train.json").read_text())["env"]["action_repeat"]
+    assert len(rows) >= 2 and c["env_steps"].tolist() == [int(r["steps"]) * repeat for r in rows]
+    assert c["goal_error_m"].tolist() == [float(r["final_goal_error_m"]) for r in rows]
+    ok = [i for i, r in enumerate(rows) if float(r["fell_rate"]) == 0 and float(r["final_goal_error_m"]) <= 0.05]
+    hit = first_reached(c)
+    assert (hit is None) == (not ok) and (hit is None or hit[0] == c["env_steps"][ok[0]])
+    # a made-up curve that reaches at its third evaluation
+    fake = dict(c, env_steps=np.array([0.0, 1.0, 2.0]), minutes=np.array([0.0, 1.0, 2.0]),
+                goal_error_m=np.array([0.5, 0.04, 0.01]), fell=np.array([1.0, 0.5, 0.0]))
+    assert first_reached(fake) == (2.0, 2.0)
+
+    png = tmp_path / "curves.png"
+    proc = _cli("curves", str(run), "--out", str(png), "--json")
+    assert proc.returncode == 0, proc.stderr
+    out = json.loads(proc.stdout.strip().splitlines()[-1])
+    assert png.stat().st_size > 10_000 and out["runs"][0]["evaluations"] == len(rows)
+    assert out["runs"][0]["final_goal_error_m"] == pytest.approx(float(rows[-1]["final_goal_error_m"]))
+    proc = _cli("curves", str(tmp_path))
+    assert proc.returncode == 2 and "evals.csv" in proc.stderr and "Traceback" not in proc.stderr

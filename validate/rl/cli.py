@@ -163,6 +163,12 @@ def build_parser() -> argparse.ArgumentParser:
     e.add_argument("--out", default=None, help="folder for eval.json/eval.csv (default: the run folder)")
     e.add_argument("--json", action="store_true")
 
+    k = sub.add_parser("curves", help="learning curves of runs (periodic evaluations) in one figure")
+    k.add_argument("runs", nargs="+", help="run folders of `rl train` (with evals.csv)")
+    k.add_argument("--out", default="results/rl/curves.png", help="PNG to write")
+    k.add_argument("--title", default=None)
+    k.add_argument("--json", action="store_true")
+
     c = sub.add_parser("compare", help="planner vs PPO vs SAC table")
     c.add_argument("--results", default="results")
     c.add_argument("--rl-dir", default=None)
@@ -294,6 +300,34 @@ def cmd_eval(args) -> int:
     return EXIT_OK
 
 
+def cmd_curves(args) -> int:
+    from validate.rl.curves import first_reached, load_curve, plot_curves
+
+    rows = []
+    for run in args.runs:
+        c = load_curve(run)
+        hit = first_reached(c)
+        rows.append({"run": c["name"], "evaluations": int(c["env_steps"].size),
+                     "env_steps": float(c["env_steps"][-1]), "minutes": float(c["minutes"][-1]),
+                     "final_goal_error_m": float(c["goal_error_m"][-1]), "best_goal_error_m": float(c["goal_error_m"].min()),
+                     "max_success": float(c["success"].max()),
+                     "first_reached_env_steps": None if hit is None else hit[0],
+                     "first_reached_minutes": None if hit is None else hit[1]})
+    png = plot_curves(args.runs, args.out, args.title)
+    if args.json:
+        print(json.dumps({"runs": rows, "figure": str(png)}))
+    else:
+        for r in rows:
+            hit = ("never" if r["first_reached_env_steps"] is None else
+                   f"{r['first_reached_env_steps'] / 1e6:.1f}M env steps ({r['first_reached_minutes']:.1f} min)")
+            print(f"{r['run']}: {r['evaluations']} evaluations to {r['env_steps'] / 1e6:.1f}M env steps "
+                  f"({r['minutes']:.1f} min); last goal error {r['final_goal_error_m']:.3f} m, best "
+                  f"{r['best_goal_error_m']:.3f} m, best success {r['max_success']:.0%}; first within 5 cm "
+                  f"without a fall: {hit}")
+        print(f"→ {png}")
+    return EXIT_OK
+
+
 def cmd_compare(args) -> int:
     from validate.rl.compare import compare, markdown, write
 
@@ -313,8 +347,9 @@ def main(argv=None) -> int:
     try:
         args = build_parser().parse_args(argv)
         if args.command is None:
-            raise UsageError("choose a command: train, eval or compare")
-        return {"train": cmd_train, "eval": cmd_eval, "compare": cmd_compare}[args.command](args)
+            raise UsageError("choose a command: train, eval, curves or compare")
+        return {"train": cmd_train, "eval": cmd_eval, "curves": cmd_curves,
+                "compare": cmd_compare}[args.command](args)
     except (UsageError, ValueError) as exc:
         print(f"error: {str(exc).splitlines()[0] if str(exc) else type(exc).__name__}", file=sys.stderr)
         return EXIT_USAGE
