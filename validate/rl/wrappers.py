@@ -174,71 +174,79 @@ class RestBonus(gym.Wrapper):
         return obs, reward + add, terminated, truncated, dict(info, rest_bonus=add)
 
 
-class GoalStarts(gym.Wrapper):
+class _StartStates(gym.Wrapper):
+    """Base of the start-state distributions: with probability ``p`` the state the env was just
+    reset to (goal included) is replaced by ``self._draw(base) → (q, v, info entries)``."""
+
+    seed_offset = 1  # the wrappers' generators differ from RandomGoal's for the same seed
+
+    def __init__(self, env: gym.Env, p: float, seed: int | None = None):
+        super().__init__(env)
+        self.p = float(p)
+        self._rng = np.random.default_rng(seed)
+
+    def _draw(self, base):
+        raise NotImplementedError
+
+    def reset(self, *, seed=None, options=None):
+        if seed is not None:
+            self._rng = np.random.default_rng(seed + self.seed_offset)
+        obs, info = self.env.reset(seed=seed, options=options)
+        if self._rng.random() < self.p:
+            base = self.env.unwrapped
+            q, v, extra = self._draw(base)
+            base.set_state(q, v)
+            obs = base._get_obs()
+            info = dict(info, **extra)
+        return obs, info
+
+
+class GoalStarts(_StartStates):
     """With probability ``p`` start the episode on its goal, standing, with base slide velocities
     uniform in ``[−v, v]`` m/s (item 6 of the module docstring). It wraps :class:`RandomGoal`
     and reads the goal the env was just reset to."""
 
     def __init__(self, env: gym.Env, p: float, v: float, seed: int | None = None):
-        super().__init__(env)
         if not (0.0 <= p <= 1.0) or not (v >= 0.0):
             raise ValueError(f"goal_starts needs 0 <= p <= 1 and v >= 0, got ({p!r}, {v!r})")
-        self.p, self.v = float(p), float(v)
-        base = env.unwrapped
+        super().__init__(env, p, seed)
+        self.v = float(v)
         from validate.metrics import kinematics
 
-        self._slides = kinematics(base.robot).base_dofs
-        self._rng = np.random.default_rng(seed)
+        self._slides = kinematics(env.unwrapped.robot).base_dofs
 
-    def reset(self, *, seed=None, options=None):
-        if seed is not None:
-            self._rng = np.random.default_rng(seed + 1)
-        obs, info = self.env.reset(seed=seed, options=options)
-        if self._rng.random() < self.p:
-            base = self.env.unwrapped
-            x = base.task.goal_state(base.goal)
-            nq = base.model.nq
-            q, v = x[:nq].copy(), x[nq:].copy()
-            v[self._slides] = self._rng.uniform(-self.v, self.v, size=len(self._slides))
-            base.set_state(q, v)
-            obs = base._get_obs()
-            info = dict(info, goal_start=True)
-        return obs, info
+    def _draw(self, base):
+        x = base.task.goal_state(base.goal)
+        nq = base.model.nq
+        q, v = x[:nq].copy(), x[nq:].copy()
+        v[self._slides] = self._rng.uniform(-self.v, self.v, size=len(self._slides))
+        return q, v, {"goal_start": True}
 
 
-class PlanStarts(gym.Wrapper):
+class PlanStarts(_StartStates):
     """With probability ``p`` start the episode at the plan's state at a uniform random time
     (item 7 of the module docstring). The plan is sampled once at the env's step times with its
     own interpolant; the sampled state is shifted by (episode goal − plan goal) along the task's
     goal axes. It wraps :class:`RandomGoal` and reads the goal the env was just reset to."""
 
+    seed_offset = 2
+
     def __init__(self, env: gym.Env, plan, p: float, seed: int | None = None):
-        super().__init__(env)
         if not (0.0 <= p <= 1.0):
             raise ValueError(f"plan_starts needs a probability 0 <= p <= 1, got {p!r}")
+        super().__init__(env, p, seed)
         base = env.unwrapped
         plan = load_plan_for(base.robot, plan)
         n = int(np.floor(plan.duration / base.dt + 1e-9))
-        q, v, _ = plan.sample(plan.t[0] + np.arange(n + 1) * base.dt)
-        self._q, self._v = q, v
+        self._q, self._v, _ = plan.sample(plan.t[0] + np.arange(n + 1) * base.dt)
         self._goal_dofs = list(base.task.goal_dofs)
         self._plan_goal = base.task.check_goal(plan.meta.get("goal", base.task.goal))
-        self.p = float(p)
-        self._rng = np.random.default_rng(seed)
 
-    def reset(self, *, seed=None, options=None):
-        if seed is not None:
-            self._rng = np.random.default_rng(seed + 2)
-        obs, info = self.env.reset(seed=seed, options=options)
-        if self._rng.random() < self.p:
-            base = self.env.unwrapped
-            j = int(self._rng.integers(len(self._q)))
-            q, v = self._q[j].copy(), self._v[j].copy()
-            q[self._goal_dofs] += base.goal - self._plan_goal
-            base.set_state(q, v)
-            obs = base._get_obs()
-            info = dict(info, plan_start_s=float(j * base.dt))
-        return obs, info
+    def _draw(self, base):
+        j = int(self._rng.integers(len(self._q)))
+        q, v = self._q[j].copy(), self._v[j].copy()
+        q[self._goal_dofs] += base.goal - self._plan_goal
+        return q, v, {"plan_start_s": float(j * base.dt)}
 
 
 def load_plan_for(robot: str, plan):
