@@ -54,6 +54,9 @@ listed in ``validate/rl/README.md``):
   cost of ~1e3 per second, and the running return variance keeps that scale long after
   (measured: with ``norm_reward`` PPO learned to lie still, return −200 after 600k steps, worse
   than the zero action's −110).
+* **PPO budget 5M decisions** (20M env steps, 100k simulated seconds): the planar hopper's
+  one-command run ``planar_hopper_ppo_r13`` took 26 min here (sharing the machine with a second
+  run) and hops to the goal — within 5 cm in 5 of 5 seeds at 5 s (2 of 5 already at t_f = 2 s).
 * SAC ``learning_starts`` 5000 instead of 10000 (a one-hour budget is ~100–200k steps here).
 
 Everything here is plain data (no stable-baselines3 import); ``validate.rl.train`` turns
@@ -86,7 +89,7 @@ DEFAULTS = {
     "ppo": {**copy.deepcopy(PPO_ZOO_HOPPER),
             "n_envs": 16, "n_steps": 256, "batch_size": 512, "n_epochs": 10,
             "learning_rate": "lin_3e-4", "gamma": 0.99, "gae_lambda": 0.95, "ent_coef": 0.0,
-            "policy_kwargs": _PPO_POLICY, "n_timesteps": 3_000_000},
+            "policy_kwargs": _PPO_POLICY, "n_timesteps": 5_000_000},
     "sac": {**copy.deepcopy(SAC_ZOO_HOPPER), "learning_starts": 5000, "gamma": 0.98,
             "target_entropy": -4.0, "n_timesteps": 300_000},
 }
