@@ -175,6 +175,7 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--plans", nargs="*", default=None, help="plan files to replay if no study CSV")
     c.add_argument("--out", default="results/rl/compare", help="writes <out>.md and <out>.csv")
     c.add_argument("--no-evaluate", action="store_true", help="skip runs that have no eval.json")
+    c.add_argument("--no-cache", action="store_true", help="recompute the planner replays (default: reuse them)")
     from validate.controllers import CONTROLLERS
 
     c.add_argument("--trackers", type=name_list(CONTROLLERS, "controller"), default=["tvlqr", "mpc"], metavar="A,B",
@@ -332,7 +333,7 @@ def cmd_compare(args) -> int:
     from validate.rl.compare import compare, markdown, write
 
     rows = compare(args.results, args.rl_dir, args.plans, evaluate_missing=not args.no_evaluate,
-                   trackers=args.trackers)
+                   trackers=args.trackers, cache=not args.no_cache)
     md, cs = write(rows, args.out)
     if args.json:
         print(json.dumps({"rows": rows, "markdown": str(md), "csv": str(cs)}, default=float))

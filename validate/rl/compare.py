@@ -15,6 +15,9 @@ Rows, per robot:
   the row says "not available". Compute = the plan's solve time (``meta["solve_time_s"]``, or
   the study's) + the tracker's preparation (TVLQR: linearisation with ``mjd_transitionFD`` along
   the plan and the Riccati sweep; MPC: that plus its online solves over the run), wall-clock.
+  Each replay is cached (``results/rl/planner_replays/``, keyed by the plan file, tracker,
+  variant and the replay code's sources; ``--no-cache`` recomputes), so its compute figure is
+  the one measured when it was first run.
 * **PPO / SAC**: every finished run under ``results/rl/*/`` (``train.json`` with status
   ``done``), evaluated by ``rl eval`` (``eval.json`` in the run folder; evaluated here when
   missing). Compute = training wall-clock and env steps (one env step = 0.01 s simulated); a run
@@ -150,12 +153,61 @@ def _plan_file_from_study(robot: str, contact: str, rows: list[dict], results: P
     return None, mine, label
 
 
-def planner_row_from_plan(robot: str, label: str, path: Path, sim_contacts, solve_s=None,
-                          tracker: str = "tvlqr") -> dict | None:
-    """Full-horizon replays of one plan with ``tracker`` on every variant (:func:`plan_rollout`)."""
-    from validate.replay import ReplayError, load_plan
+#: the sources a planner replay's result depends on (besides the plan file): a change to any
+#: of them invalidates the replay cache
+_REPLAY_SOURCES = ("validate/controllers/*.py", "validate/replay.py", "validate/sim.py", "validate/metrics.py",
+                   "validate/rl/rollout.py", "validate/rl/metrics.py", "envs/*.py", "assets/*.py",
+                   "assets/mjcf/*.xml")
+
+
+def _replay_code_fingerprint() -> str:
+    import hashlib
+
+    root = Path(__file__).resolve().parents[2]
+    h = hashlib.sha256()
+    for pattern in _REPLAY_SOURCES:
+        for f in sorted(root.glob(pattern)):
+            h.update(f.relative_to(root).as_posix().encode())
+            h.update(f.read_bytes())
+    return h.hexdigest()[:16]
+
+
+def _cached_plan_rollout(plan, path: Path, robot: str, tracker: str, variant: str, cache_dir: Path | None):
+    """(metrics, compute s) of one full-horizon replay; cached as JSON under ``cache_dir`` keyed by
+    the plan file's bytes, the tracker, the variant and the replay code (MPC takes ~30 s a run)."""
     from validate.rl.metrics import rl_metrics
     from validate.rl.rollout import plan_rollout
+
+    cache = None
+    if cache_dir is not None:
+        import hashlib
+
+        key = hashlib.sha256(path.read_bytes()).hexdigest()[:16]
+        cache = Path(cache_dir) / f"{path.stem}_{key}_{tracker}_{variant}_{_replay_code_fingerprint()}.json"
+        if cache.is_file():
+            try:
+                hit = json.loads(cache.read_text())
+                return hit["metrics"], float(hit["compute_s"])
+            except (OSError, ValueError, KeyError):
+                pass
+    traj, info = plan_rollout(plan, tracker, variant)
+    m = rl_metrics(traj, robot, plan.meta.get("goal"))
+    m.update(controller=tracker, sim_contact=variant)
+    # MPC's work is online: its solve time is part of the rollout, count it as compute
+    compute = info["prepare_time_s"] + (info.get("controller", {}).get("solve_time_s") or 0.0)
+    if cache is not None:
+        cache.parent.mkdir(parents=True, exist_ok=True)
+        tmp = cache.with_suffix(".tmp")
+        tmp.write_text(json.dumps({"metrics": m, "compute_s": compute}, default=float))
+        tmp.replace(cache)
+    return m, compute
+
+
+def planner_row_from_plan(robot: str, label: str, path: Path, sim_contacts, solve_s=None,
+                          tracker: str = "tvlqr", cache_dir: Path | None = None) -> dict | None:
+    """Full-horizon replays of one plan with ``tracker`` on every variant (:func:`plan_rollout`),
+    each cached under ``cache_dir`` (when given; see :func:`_cached_plan_rollout`)."""
+    from validate.replay import ReplayError, load_plan
 
     try:
         plan = load_plan(path, robot)
@@ -163,19 +215,16 @@ def planner_row_from_plan(robot: str, label: str, path: Path, sim_contacts, solv
         return None
     reps, prep = [], []
     for v in sim_contacts:
-        traj, info = plan_rollout(plan, tracker, v)
-        m = rl_metrics(traj, robot, plan.meta.get("goal"))
-        m.update(controller=tracker, sim_contact=v)
+        m, compute = _cached_plan_rollout(plan, Path(path), robot, tracker, v, cache_dir)
         reps.append(m)
-        # MPC's work is online: its solve time is part of the rollout, count it as compute
-        prep.append(info["prepare_time_s"] + (info.get("controller", {}).get("solve_time_s") or 0.0))
+        prep.append(compute)
     solve = _f(plan.meta.get("solve_time_s")) if plan.meta.get("solve_time_s") is not None else solve_s
     return _planner_row(robot, label, reps, f"plan {path.name} ({tracker} here)", solve, _mean(prep), None,
                         tracker)
 
 
 def planner_rows(robot: str, study: list[dict], results: Path, plan_files: list[Path],
-                 sim_contacts, tracker: str = "tvlqr") -> dict:
+                 sim_contacts, tracker: str = "tvlqr", cache_dir: Path | None = None) -> dict:
     """{contact: row}; see the module docstring for the sources, in order."""
     out = {}
     for contact in PLANNER_CONTACTS:
@@ -191,7 +240,8 @@ def planner_rows(robot: str, study: list[dict], results: Path, plan_files: list[
                     break
         ok = [r for r in rows if r.get("status", "ok") == "ok"]
         solve = _mean(r.get("solve_time_s") for r in rows)
-        row = planner_row_from_plan(robot, label, path, sim_contacts, solve, tracker) if path is not None else None
+        row = (planner_row_from_plan(robot, label, path, sim_contacts, solve, tracker, cache_dir)
+               if path is not None else None)
         if row is None and ok:
             tv = [r for r in ok if r.get("controller") == tracker]
             row = _planner_row(robot, label, ok, f"study CSV {Path(ok[0]['_file']).parent.name}",
@@ -307,13 +357,16 @@ def superseded(runs: list[Path]) -> set[Path]:
 # --------------------------------------------------------------------------- table
 def compare(results: str | Path = "results", rl_dir: str | Path | None = None,
             plans: list[str | Path] | None = None, robots=assets.ROBOTS, evaluate_missing: bool = True,
-            sim_contacts=None, trackers=TRACKERS) -> list[dict]:
-    """All rows (dicts with :data:`COLUMNS`), robot by robot: planner rows then RL rows."""
+            sim_contacts=None, trackers=TRACKERS, cache: bool = True) -> list[dict]:
+    """All rows (dicts with :data:`COLUMNS`), robot by robot: planner rows then RL rows. With
+    ``cache``, the planner replays are kept under ``<rl_dir>/planner_replays/`` and reused while
+    the plan file and the replay code are unchanged."""
     from envs.contact_variants import SIM_CONTACTS
 
     results = Path(results)
     rl_dir = Path(rl_dir) if rl_dir is not None else results / "rl"
     variants = list(sim_contacts or SIM_CONTACTS)
+    cache_dir = rl_dir / "planner_replays" if cache else None
     study = study_rows(results)
     plan_files = [Path(p) for p in plans] if plans is not None else sorted(Path("plans").glob("*.npz"))
     runs = rl_runs(rl_dir)
@@ -322,7 +375,7 @@ def compare(results: str | Path = "results", rl_dir: str | Path | None = None,
     rows = []
     for robot in robots:
         for tracker in trackers:
-            found = planner_rows(robot, study, results, plan_files, variants, tracker)
+            found = planner_rows(robot, study, results, plan_files, variants, tracker, cache_dir)
             for contact in PLANNER_CONTACTS:
                 rows.append(found.get(contact) or {
                     "robot": robot, "method": f"planner {contact} + {tracker}", "source": "not available",
