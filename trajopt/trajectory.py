@@ -95,6 +95,12 @@ class Trajectory:
     def duration(self) -> float:
         return float(self.t[-1] - self.t[0])
 
+    def step_times(self, dt: float) -> np.ndarray:
+        """(n+1,) times t_0 + k·dt, k = 0…n, n = ⌊duration / dt⌋: the plan's horizon on a
+        simulator's step grid (s)."""
+        n = int(np.floor(self.duration / dt + 1e-9))
+        return self.t[0] + np.arange(n + 1) * dt
+
     def sample(self, t) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(q(t), v(t), u(t)) at times ``t`` (scalar or (T,)), shapes (T, nq), (T, nv), (T, nu).
 

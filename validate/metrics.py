@@ -216,7 +216,7 @@ def rollout_metrics(sim_traj, robot: str, goal=None, plan=None,
     out["time_to_divergence_s"] = min(cand) if cand else None
     # the plan over its whole horizon at the simulation's step, for its own contact events
     dt = float(np.median(np.diff(t))) if len(t) > 1 else plan.duration
-    tp = plan.t[0] + np.arange(int(math.floor(plan.duration / dt + 1e-9)) + 1) * dt
+    tp = plan.step_times(dt)
     qpp, vpp, _ = plan.sample(tp)
     pfeet, pgaps, pcom, pcomv = kin.evaluate(qpp, vpp)
     pcontact = pgaps <= CONTACT_GAP_M

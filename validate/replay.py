@@ -83,9 +83,8 @@ def prepare_controller(ctrl, plan: Trajectory, env):
     Returns ``(n, t (n+1,), X_ref (n+1, 2 nv), prepare_s)``: n = ⌊duration / dt⌋ steps, the
     step times t_k = t_0 + k·dt, the reference states x_plan(t_k) (the scheme's own interpolant)
     and the wall-clock of ``ctrl.prepare`` (which sees the first n samples and controls)."""
-    dt = env.dt
-    n = int(math.floor(plan.duration / dt + 1e-9))
-    t = plan.t[0] + np.arange(n + 1) * dt
+    t = plan.step_times(env.dt)
+    n = len(t) - 1
     qr, vr, ur = plan.sample(t)
     X_ref = np.concatenate((qr, vr), axis=1)
     t0 = time.perf_counter()

@@ -229,7 +229,7 @@ def cmd_train(args) -> int:
         try:
             load_plan_for(args.robot, path)
         except ValueError as exc:
-            raise UsageError(f"--plan-starts: {exc}".replace("plan_starts: ", "")) from None
+            raise UsageError(f"--plan-starts: {exc}") from None
         env_over["plan_starts"] = [str(Path(path).resolve()), prob]
     if args.goal_curriculum is not None:
         if args.goal_range is None:
@@ -302,19 +302,11 @@ def cmd_eval(args) -> int:
 
 
 def cmd_curves(args) -> int:
-    from validate.rl.curves import first_reached, load_curve, plot_curves
+    from validate.rl.curves import load_curve, plot_curves, summarize
 
-    rows = []
-    for run in args.runs:
-        c = load_curve(run)
-        hit = first_reached(c)
-        rows.append({"run": c["name"], "evaluations": int(c["env_steps"].size),
-                     "env_steps": float(c["env_steps"][-1]), "minutes": float(c["minutes"][-1]),
-                     "final_goal_error_m": float(c["goal_error_m"][-1]), "best_goal_error_m": float(c["goal_error_m"].min()),
-                     "max_success": float(c["success"].max()),
-                     "first_reached_env_steps": None if hit is None else hit[0],
-                     "first_reached_minutes": None if hit is None else hit[1]})
-    png = plot_curves(args.runs, args.out, args.title)
+    curves = [load_curve(run) for run in args.runs]
+    rows = [summarize(c) for c in curves]
+    png = plot_curves(curves, args.out, args.title)
     if args.json:
         print(json.dumps({"runs": rows, "figure": str(png)}))
     else:

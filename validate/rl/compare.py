@@ -34,6 +34,7 @@ RL). J is the report's task cost over the task's horizon t_f (``validate.rl.metr
 from __future__ import annotations
 
 import csv
+import functools
 import json
 import math
 import os
@@ -160,7 +161,9 @@ _REPLAY_SOURCES = ("validate/controllers/*.py", "validate/replay.py", "validate/
                    "assets/mjcf/*.xml")
 
 
+@functools.lru_cache(maxsize=1)
 def _replay_code_fingerprint() -> str:
+    """Hash of :data:`_REPLAY_SOURCES` (read once per process)."""
     import hashlib
 
     root = Path(__file__).resolve().parents[2]
@@ -172,18 +175,16 @@ def _replay_code_fingerprint() -> str:
     return h.hexdigest()[:16]
 
 
-def _cached_plan_rollout(plan, path: Path, robot: str, tracker: str, variant: str, cache_dir: Path | None):
-    """(metrics, compute s) of one full-horizon replay; cached as JSON under ``cache_dir`` keyed by
-    the plan file's bytes, the tracker, the variant and the replay code (MPC takes ~30 s a run)."""
+def _cached_plan_rollout(plan, robot: str, tracker: str, variant: str, cache_stem: str | None):
+    """(metrics, compute s) of one full-horizon replay; cached as JSON at
+    ``<cache_stem>_<tracker>_<variant>_<replay code>.json`` (see :func:`planner_row_from_plan`;
+    MPC takes ~30 s a run)."""
     from validate.rl.metrics import rl_metrics
     from validate.rl.rollout import plan_rollout
 
     cache = None
-    if cache_dir is not None:
-        import hashlib
-
-        key = hashlib.sha256(path.read_bytes()).hexdigest()[:16]
-        cache = Path(cache_dir) / f"{path.stem}_{key}_{tracker}_{variant}_{_replay_code_fingerprint()}.json"
+    if cache_stem is not None:
+        cache = Path(f"{cache_stem}_{tracker}_{variant}_{_replay_code_fingerprint()}.json")
         if cache.is_file():
             try:
                 hit = json.loads(cache.read_text())
@@ -213,9 +214,15 @@ def planner_row_from_plan(robot: str, label: str, path: Path, sim_contacts, solv
         plan = load_plan(path, robot)
     except (ReplayError, ValueError, OSError):
         return None
+    stem = None
+    if cache_dir is not None:  # keyed by the plan file's bytes
+        import hashlib
+
+        path = Path(path)
+        stem = str(Path(cache_dir) / f"{path.stem}_{hashlib.sha256(path.read_bytes()).hexdigest()[:16]}")
     reps, prep = [], []
     for v in sim_contacts:
-        m, compute = _cached_plan_rollout(plan, Path(path), robot, tracker, v, cache_dir)
+        m, compute = _cached_plan_rollout(plan, robot, tracker, v, stem)
         reps.append(m)
         prep.append(compute)
     solve = _f(plan.meta.get("solve_time_s")) if plan.meta.get("solve_time_s") is not None else solve_s

@@ -5,7 +5,8 @@
 evaluation seeds). ``first_reached(curve)`` is the first evaluation at which no seed fell and the
 mean goal error was ≤ 5 cm (the "reached" bar of the comparison table), or None.
 
-``plot_curves(run_dirs, path)`` draws goal error (log scale), success and fall rate against
+``summarize(curve)`` gives those numbers as a dict (``rl curves --json``).
+``plot_curves(curves, path)`` draws goal error (log scale), success and fall rate against
 env steps for several runs on one figure (matplotlib, Agg).
 """
 from __future__ import annotations
@@ -52,14 +53,26 @@ def first_reached(curve: dict, radius_m: float = SUCCESS_RADIUS_M):
     return float(curve["env_steps"][i]), float(curve["minutes"][i])
 
 
-def plot_curves(run_dirs, path: str | Path, title: str | None = None) -> Path:
+def summarize(curve: dict) -> dict:
+    """One run's curve in numbers: evaluations, last env steps and minutes, last and best goal
+    error (m), best success rate, and :func:`first_reached` (env steps, minutes or None)."""
+    hit = first_reached(curve)
+    return {"run": curve["name"], "evaluations": int(curve["env_steps"].size),
+            "env_steps": float(curve["env_steps"][-1]), "minutes": float(curve["minutes"][-1]),
+            "final_goal_error_m": float(curve["goal_error_m"][-1]),
+            "best_goal_error_m": float(curve["goal_error_m"].min()),
+            "max_success": float(curve["success"].max()),
+            "first_reached_env_steps": None if hit is None else hit[0],
+            "first_reached_minutes": None if hit is None else hit[1]}
+
+
+def plot_curves(curves: list[dict], path: str | Path, title: str | None = None) -> Path:
     """Goal error, success and fall rate of the periodic evaluations against env steps (PNG)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    curves = [load_curve(d) for d in run_dirs]
     fig, axes = plt.subplots(1, 3, figsize=(14, 4), constrained_layout=True)
     for c in curves:
         x = c["env_steps"] / 1e6

@@ -237,8 +237,8 @@ class PlanStarts(_StartStates):
         super().__init__(env, p, seed)
         base = env.unwrapped
         plan = load_plan_for(base.robot, plan)
-        n = int(np.floor(plan.duration / base.dt + 1e-9))
-        self._q, self._v, _ = plan.sample(plan.t[0] + np.arange(n + 1) * base.dt)
+        self._t = plan.step_times(base.dt)
+        self._q, self._v, _ = plan.sample(self._t)
         self._goal_dofs = list(base.task.goal_dofs)
         self._plan_goal = base.task.check_goal(plan.meta.get("goal", base.task.goal))
 
@@ -246,7 +246,7 @@ class PlanStarts(_StartStates):
         j = int(self._rng.integers(len(self._q)))
         q, v = self._q[j].copy(), self._v[j].copy()
         q[self._goal_dofs] += base.goal - self._plan_goal
-        return q, v, {"plan_start_s": float(j * base.dt)}
+        return q, v, {"plan_start_s": float(self._t[j])}
 
 
 def load_plan_for(robot: str, plan):
@@ -257,9 +257,9 @@ def load_plan_for(robot: str, plan):
         try:
             plan = Trajectory.load(plan)
         except (TrajectoryError, OSError) as exc:
-            raise ValueError(f"plan_starts: {exc}") from None
+            raise ValueError(str(exc)) from None
     if plan.meta.get("robot") != robot:
-        raise ValueError(f"plan_starts: the plan is for {plan.meta.get('robot')!r}, not {robot!r}")
+        raise ValueError(f"the plan is for {plan.meta.get('robot')!r}, not {robot!r}")
     return plan
 
 
