@@ -84,6 +84,13 @@ def softplus_normal_force(phi, f0: float, kappa: float):
     return f0 * (np.maximum(a, 0.0) + np.log2(1.0 + np.exp2(-np.abs(a))))
 
 
+def _softplus_normal_force_scalar(phi: float, f0: float, kappa: float) -> float:
+    """:func:`softplus_normal_force` for one Python float (the simulator's per-step path: math
+    instead of numpy, about 10× less call overhead; equal to it to rounding, tested)."""
+    a = -kappa * phi / f0
+    return f0 * (max(a, 0.0) + math.log2(1.0 + math.exp2(-abs(a))))
+
+
 def dissipation_factor(zdot: float, c: float) -> float:
     """Hunt–Crossley factor ``h(1 − c ż) / h(1)``, ``h(y) = (y + √(y² + δ²))/2`` (a smooth
     max(y, 0)) that multiplies the softplus normal force when the MJCF has a
@@ -102,19 +109,20 @@ def tanh_friction_force(lambda_n, upsilon, mu: float, upsilon_hat: float):
     return -mu * lambda_n * np.tanh(np.asarray(upsilon, dtype=float) / upsilon_hat)
 
 
-def spring_damper_force(phi: float, vel: np.ndarray, k: float, b: float) -> np.ndarray:
+def spring_damper_force(phi: float, vel, k: float, b: float) -> tuple:
     """Report, "Soft contacts", the non-smooth example:
 
         F_z = −k z − b ż   if z < 0, else 0
         F_x = −b ẋ         if z < 0, else 0        (and F_y = −b ẏ in 3D)
 
-    with z = Φ the gap (m) and ``vel`` the (3,) site velocity (m/s); returns the (3,) force, N.
+    with z = Φ the gap (m) and ``vel`` the (3,) site velocity (m/s); returns the force
+    (fx, fy, fz), N.
     The normal force is *not* clipped at zero: it is the report's linear law as written
     (it may pull briefly while the foot leaves the ground fast).
     """
     if phi >= 0.0:
-        return np.zeros(3)
-    return np.array([-b * vel[0], -b * vel[1], -k * phi - b * vel[2]])
+        return (0.0, 0.0, 0.0)
+    return (-b * vel[0], -b * vel[1], -k * phi - b * vel[2])
 
 
 def smooth_stop_force(r: float, rdot: float, r_min: float, r_max: float,
@@ -131,8 +139,8 @@ def smooth_stop_force(r: float, rdot: float, r_min: float, r_max: float,
     """
     d_hi = r - r_max
     d_lo = r - r_min
-    s_hi = 0.5 * (1.0 + np.tanh(kappa_s * d_hi))
-    s_lo = 0.5 * (1.0 - np.tanh(kappa_s * d_lo))
+    s_hi = 0.5 * (1.0 + math.tanh(kappa_s * d_hi))
+    s_lo = 0.5 * (1.0 - math.tanh(kappa_s * d_lo))
     return float(s_hi * (-k_stop * d_hi - b_stop * rdot) + s_lo * (-k_stop * d_lo - b_stop * rdot))
 
 
@@ -247,8 +255,9 @@ class _ExternalGround(ContactVariant):
         geoms = foot_geom_ids(model)
         model.geom_contype[geoms] = 0
         model.geom_conaffinity[geoms] = 0
-        self.radius = model.geom_size[geoms, 0].copy()
+        self.radius = model.geom_size[geoms, 0].tolist()
         self.mu = np.array([f.mu for f in foot_sites(model)])
+        self.mu_list = self.mu.tolist()
         self.body_ids = model.site_bodyid[self.site_ids].copy()
         if len(set(self.body_ids.tolist())) != len(self.body_ids):
             raise ValueError("two foot sites on one body are not supported")
@@ -272,21 +281,23 @@ class _ExternalGround(ContactVariant):
         self.substeps = self.choose_substeps(model)
         model.opt.timestep = model.opt.timestep / self.substeps
 
-    def _force(self, i: int, phi: float, vel: np.ndarray) -> np.ndarray:
+    def _force(self, i: int, phi: float, vel: list) -> tuple:
+        """World force (fx, fy, fz) in N on foot ``i`` at gap ``phi`` (m) and site velocity
+        ``vel`` = [vx, vy, vz] (m/s)."""
         raise NotImplementedError
 
     def apply(self, model, data):
+        # once per physics step: scalar Python floats throughout (numpy's per-call overhead on
+        # 3-vectors was most of the external variants' step time)
         for i, (s, b) in enumerate(zip(self.site_ids, self.body_ids)):
-            p = data.site_xpos[s]
+            px, py, pz = data.site_xpos[s].tolist()
             mujoco.mj_objectVelocity(model, data, mujoco.mjtObj.mjOBJ_SITE, s, self._vel, 0)
-            f = self._force(i, p[2] - self.radius[i], self._vel[3:])
+            f = fx, fy, fz = self._force(i, pz - self.radius[i], self._vel[3:].tolist())
             self.last_force[i] = f
-            arm = p - data.xipos[b]
-            frc = data.xfrc_applied[b]
-            frc[:3] = f
-            frc[3] = arm[1] * f[2] - arm[2] * f[1]
-            frc[4] = arm[2] * f[0] - arm[0] * f[2]
-            frc[5] = arm[0] * f[1] - arm[1] * f[0]
+            cx, cy, cz = data.xipos[b].tolist()
+            ax, ay, az = px - cx, py - cy, pz - cz
+            # the force at the site plus its torque (p_site − p_com) × F about the body's CoM
+            data.xfrc_applied[b] = (fx, fy, fz, ay * fz - az * fy, az * fx - ax * fz, ax * fy - ay * fx)
 
 
 class SmoothContact(_ExternalGround):
@@ -310,7 +321,7 @@ class SmoothContact(_ExternalGround):
 
     def configure(self, model):
         super().configure(model)
-        self.f0, self.kappa, self.upsilon_hat = _numeric(model, "soft_contact")[:3]
+        self.f0, self.kappa, self.upsilon_hat = (float(v) for v in _numeric(model, "soft_contact")[:3])
         i = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_NUMERIC, "soft_contact_damping")
         self.dissipation = float(_numeric(model, "soft_contact_damping")[0]) if i >= 0 else 0.0
         self.stops = []
@@ -341,16 +352,18 @@ class SmoothContact(_ExternalGround):
         return laws
 
     def _force(self, i, phi, vel):
-        ln = float(softplus_normal_force(phi, self.f0, self.kappa))
+        # softplus_normal_force, dissipation_factor and tanh_friction_force for one foot, in
+        # Python floats (vel: [vx, vy, vz] m/s); equal to the array functions, tested
+        ln = _softplus_normal_force_scalar(phi, self.f0, self.kappa)
         if self.dissipation:
-            ln *= dissipation_factor(float(vel[2]), self.dissipation)
-        ft = tanh_friction_force(ln, vel[:2], self.mu[i], self.upsilon_hat)
-        return np.array([ft[0], ft[1], ln])
+            ln *= dissipation_factor(vel[2], self.dissipation)
+        k, uh = -self.mu_list[i] * ln, self.upsilon_hat
+        return (k * math.tanh(vel[0] / uh), k * math.tanh(vel[1] / uh), ln)
 
     def apply(self, model, data):
         super().apply(model, data)
         for n, (qadr, dadr, r_min, r_max, k, b, ks) in enumerate(self.stops):
-            f = smooth_stop_force(data.qpos[qadr], data.qvel[dadr], r_min, r_max, k, b, ks)
+            f = smooth_stop_force(float(data.qpos[qadr]), float(data.qvel[dadr]), r_min, r_max, k, b, ks)
             data.qfrc_applied[dadr] = f
             self.last_stop_force[n] = f
 

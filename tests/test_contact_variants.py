@@ -27,6 +27,17 @@ def test_softplus_normal_force_limits():
 
 
 @settings(max_examples=200, deadline=None)
+@given(st.floats(-0.5, 0.5))
+def test_the_simulators_scalar_softplus_equals_the_array_law(phi):
+    """The external variants' per-step path (math on Python floats) computes the same force as
+    the documented array function, to rounding."""
+    from envs.contact_variants import _softplus_normal_force_scalar
+
+    a = float(softplus_normal_force(phi, F0, KAPPA))
+    assert _softplus_normal_force_scalar(phi, F0, KAPPA) == pytest.approx(a, rel=1e-13, abs=1e-300)
+
+
+@settings(max_examples=200, deadline=None)
 @given(st.floats(-0.5, 0.5), st.floats(-0.5, 0.5))
 def test_softplus_is_positive_and_decreasing(phi, dphi):
     a = softplus_normal_force(phi, F0, KAPPA)

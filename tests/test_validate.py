@@ -101,6 +101,21 @@ def test_own_finite_difference_equals_mjd_transitionFD(plan_default):
         assert np.max(np.abs(B1 - B2)) <= 1e-6 * max(1.0, np.max(np.abs(B1)))
 
 
+def test_forward_differences_equal_mujocos_and_are_close_to_centred_ones(plan_default):
+    """The MPC's cheaper linearisation (``fd_centred=False``, nx + nu + 1 steps instead of
+    2 (nx + nu)): our forward differences equal ``mjd_transitionFD``'s forward ones (same
+    scheme, 1e-6), and both stay within 1e-3 (relative) of the centred Jacobians."""
+    env = make_env("planar_hopper", "mujoco")
+    for k in (0, 15, 30, 59):
+        x = np.concatenate((plan_default.q[k], plan_default.v[k]))
+        Ac, Bc = Linearizer(env)(x, plan_default.u[k])
+        Af, Bf = Linearizer(env, centred=False)(x, plan_default.u[k])
+        Ao, Bo = Linearizer(env, force_own_fd=True, centred=False)(x, plan_default.u[k])
+        scale = max(1.0, np.max(np.abs(Ac)))
+        assert np.max(np.abs(Af - Ao)) <= 1e-6 * scale and np.max(np.abs(Bf - Bo)) <= 1e-6 * max(1.0, np.max(np.abs(Bf)))
+        assert np.max(np.abs(Af - Ac)) <= 1e-3 * scale
+
+
 # ----------------------------------------------------------------------------- matched case
 def test_matched_case_one_interval_defect_is_smallest(plan_default, plan_fine):
     """The soft plan restarted at each node under ``smooth`` (its own contact law) misses the
@@ -183,6 +198,20 @@ def test_mpc_brings_the_default_plan_to_its_goal_under_mujoco(plan_default):
     assert info["solves"] == 200 and info["horizon_s"] == 0.3  # every 10 ms over 2 s
     ol = replay(plan_default, "open_loop", "mujoco", stop_on_divergence=False).metrics
     assert ol["final_goal_error_m"] > 5 * m["final_goal_error_m"]
+
+
+def test_fast_mpc_on_a_coarse_model_still_reaches_the_goal(plan_default):
+    """The ``fast`` preset plans on a 10-ms model (5 simulation steps per model step, 30 steps
+    per 0.3-s horizon, forward differences) and still lands the default plan on its goal under
+    ``mujoco`` (measured 2 mm, standing). A re-plan period that is not a whole number of model
+    steps is refused."""
+    res = replay(plan_default, "mpc", "mujoco", controller_options={"preset": "fast"})
+    m, info = res.metrics, res.info["controller"]
+    assert m["success"] and m["final_goal_error_m"] < 0.05, m
+    assert info["model_steps"] == 5 and info["solves"] == 200
+    assert info["rollout_steps"] < 200 * 4 * 30  # at most ~4 rollouts of 30 model steps per solve
+    with pytest.raises(ReplayError, match="multiple of model_steps"):
+        replay(plan_default, "mpc", "mujoco", controller_options={"preset": "fast", "replan": 4})
 
 
 @pytest.mark.slow

@@ -227,16 +227,21 @@ class Linearizer:
     Works on a private ``MjData``; the environment's own data is untouched.
     """
 
-    def __init__(self, env, eps: float = FD_EPS, force_own_fd: bool = False):
+    def __init__(self, env, eps: float = FD_EPS, force_own_fd: bool = False, centred: bool = True):
         self.env = env
         self.m = env.model
         self.d = mujoco.MjData(self.m)
         self.eps = float(eps)
+        #: centred differences (2 (nx + nu) steps) or forward ones (nx + nu + 1 steps: half the
+        #: cost, error O(eps) instead of O(eps²); the MPC's choice, mpc.MPCSettings.fd_centred)
+        self.centred = bool(centred)
         self.own_fd = bool(force_own_fd or env.contact.external)
         nv, nu = self.m.nv, self.m.nu
         if self.m.na:
             raise ValueError("actuator activation states are not supported by the linearisation")
         self.nx, self.nu = 2 * nv, nu
+        self._lo, self._hi = self.m.actuator_ctrlrange.T.copy()
+        self._limited = self.m.actuator_ctrllimited.astype(bool)
 
     def _set(self, x, u):
         m, d, nv = self.m, self.d, self.m.nv
@@ -248,14 +253,24 @@ class Linearizer:
         d.qfrc_applied[:] = 0
 
     def _step(self, x, u, warm) -> np.ndarray:
-        env, m, d = self.env, self.m, self.d
-        self._set(x, u)
+        """One env step from (x, u) with the solver warm start ``warm``. Only what a step reads
+        is written (qpos, qvel, ctrl, warm start, time; the applied forces are zero from
+        :meth:`_set` or rewritten by ``contact.apply``): no ``mj_resetData`` per evaluation."""
+        env, m, d, nv = self.env, self.m, self.d, self.m.nv
+        d.time = 0.0
+        d.qpos[:] = x[:nv]
+        d.qvel[:] = x[nv:]
+        d.ctrl[:] = u
         d.qacc_warmstart[:] = warm
+        step1, step2, apply = mujoco.mj_step1, mujoco.mj_step2, env.contact.apply
         for _ in range(env.substeps):
-            mujoco.mj_step1(m, d)
-            env.contact.apply(m, d)
-            mujoco.mj_step2(m, d)
-        return np.concatenate((d.qpos, d.qvel))
+            step1(m, d)
+            apply(m, d)
+            step2(m, d)
+        out = np.empty(self.nx)
+        out[:nv] = d.qpos
+        out[nv:] = d.qvel
+        return out
 
     def __call__(self, x: np.ndarray, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         x = np.asarray(x, dtype=float)
@@ -265,8 +280,45 @@ class Linearizer:
         if not self.own_fd:
             self._set(x, u)
             mujoco.mj_forward(self.m, self.d)
-            mujoco.mjd_transitionFD(self.m, self.d, self.eps, True, A, B, None, None)
+            mujoco.mjd_transitionFD(self.m, self.d, self.eps, self.centred, A, B, None, None)
             return A, B
+        self._set(x, u)
+        mujoco.mj_forward(self.m, self.d)
+        warm = self.d.qacc.copy()
+        if self.env.contact.external:  # forward pass with the external force for the warm start
+            self.env.contact.apply(self.m, self.d)
+            mujoco.mj_forward(self.m, self.d)
+            warm = self.d.qacc.copy()
+        e = self.eps
+        base = None if self.centred else self._step(x, u, warm)
+        xp = x.copy()
+        for i in range(self.nx):
+            xp[i] = x[i] + e
+            up = self._step(xp, u, warm)
+            if self.centred:
+                xp[i] = x[i] - e
+                A[:, i] = (up - self._step(xp, u, warm)) / (2 * e)
+            else:
+                A[:, i] = (up - base) / e
+            xp[i] = x[i]
+        lo, hi, limited = self._lo, self._hi, self._limited
+        for j in range(self.nu):
+            du = np.zeros(self.nu)
+            du[j] = e
+            # as mjd_transitionFD: one-sided at a control limit (MuJoCo clamps ctrl there)
+            up = not (limited[j] and u[j] + e > hi[j])
+            down = not (limited[j] and u[j] - e < lo[j])
+            if not self.centred and up:
+                B[:, j] = (self._step(x, u + du, warm) - base) / e
+            elif not self.centred:
+                B[:, j] = (base - self._step(x, u - du, warm)) / e
+            elif up and down:
+                B[:, j] = (self._step(x, u + du, warm) - self._step(x, u - du, warm)) / (2 * e)
+            elif up:
+                B[:, j] = (self._step(x, u + du, warm) - self._step(x, u, warm)) / e
+            else:
+                B[:, j] = (self._step(x, u, warm) - self._step(x, u - du, warm)) / e
+        return A, B
         self._set(x, u)
         mujoco.mj_forward(self.m, self.d)
         warm = self.d.qacc.copy()

@@ -68,7 +68,7 @@ class DirectDynamics:
     """
 
     def __init__(self, env, n_steps: int, x_scale, u_scale, eps: float = FD_EPS,
-                 relinearize_tol: float | None = None):
+                 relinearize_tol: float | None = None, centred: bool = True):
         import mujoco
 
         self._mj = mujoco
@@ -78,7 +78,7 @@ class DirectDynamics:
         self.external = bool(env.contact.external)
         self.apply = env.contact.apply
         self.substeps = int(env.substeps)
-        self.lin = Linearizer(env, eps=eps)
+        self.lin = Linearizer(env, eps=eps, centred=centred)
         self.nv, self.nu = self.m.nv, self.m.nu
         nx = 2 * self.nv
         self.lo, self.hi = self.m.actuator_ctrlrange.T.copy()

@@ -36,6 +36,14 @@ Settings. Every constant is in one :class:`MPCSettings`; ``preset`` picks a name
   (``benchmarks.bench_replay --mpc-presets legacy,default``): rollouts as env steps through
   :func:`validate.rollout.simulate`, every step re-linearised every iteration, the solver
   constants of :data:`.ilqr_solver.MPC_LEGACY_SETTINGS` (α down to 1/64, μ ≤ 1e8, plain decrease).
+* ``fast`` — ``default`` on a coarser model: on the MuJoCo-contact variants one model step is
+  ``model_steps`` = 5 simulation steps (10 ms; the 0.3-s horizon is 30 steps, re-planned every
+  model step), and the linearisation uses forward differences (``fd_centred=False``: half the
+  steps). Measured on the task-default plans (2026-12-17, idle machine, one run each): faster
+  than real time on every MuJoCo variant (planar 1.9–2.2×, biped 1.4–1.8×, 3D hopper 1.3–1.7×)
+  against 0.3–0.5× for ``default``, but 7 of 18 successes against 8 (the biped fell under
+  ``mujoco_stiff``, whose 5-ms contact time constant the 10-ms model cannot represent). Not the
+  default for that reason.
 
 Tried and left off by default (single runs on the planar hopper during development, on a
 loaded machine; not in docs/results): re-planning every 10 steps (half the solves; ``mujoco_elliptic`` then falls), a looser
@@ -86,12 +94,24 @@ class MPCSettings:
     horizon: float = 0.3
     #: simulation steps between re-plans
     replan: int = 5
+    #: simulation steps per MPC model step on the MuJoCo-contact variants: the MPC's private
+    #: model runs at ``model_steps`` × the MJCF timestep, so a horizon has ``model_steps`` ×
+    #: fewer steps to roll out, linearise and pass backward; ``replan`` must be a multiple of
+    #: it. Between the model's nodes the feedback compares the measured state with the
+    #: prediction interpolated linearly in time. MuJoCo's contact is implicit and stays stable
+    #: at 10 ms (its solref time constant is clamped to ≥ 2 timesteps: a softer model contact);
+    #: the external-force variants' explicit laws are not (they fell at 4 and 10 ms on the
+    #: planar hopper), so they always use 1.
+    model_steps: int = 1
     #: iLQR iterations per re-plan, and of the first solve
     iterations: int = 1
     first_iterations: int = 5
     #: linearise every ``every``-th step (hold in between); FD step
     every: int = 1
     eps: float = FD_EPS
+    #: ``direct``: centred finite differences (2 (nx + nu) steps per linearisation) or forward
+    #: ones (nx + nu + 1: half the cost; the Jacobians differ by O(eps))
+    fd_centred: bool = True
     #: tracking cost: CoM or base, Bryson tolerances (validate.controllers.tracking)
     track: str = "com"
     weights: dict = field(default_factory=dict)
@@ -125,10 +145,14 @@ class MPCSettings:
     def __post_init__(self):
         if not (self.horizon > 0):
             raise ValueError(f"mpc horizon must be a positive number of seconds, got {self.horizon!r}")
-        for name in ("replan", "iterations", "first_iterations"):
+        for name in ("replan", "iterations", "first_iterations", "model_steps"):
             val = getattr(self, name)
             if int(val) != val or val < 1:
                 raise ValueError(f"mpc {name} must be a positive integer, got {val!r}")
+        if self.replan % self.model_steps:
+            raise ValueError(f"mpc replan ({self.replan}) must be a multiple of model_steps ({self.model_steps})")
+        if self.model_steps > 1 and self.dynamics != "direct":
+            raise ValueError("mpc model_steps > 1 needs dynamics='direct'")
         if self.dynamics not in DYNAMICS:
             raise ValueError(f"mpc dynamics must be one of {', '.join(DYNAMICS)}, got {self.dynamics!r}")
         if self.relinearize_tol is not None and not (self.relinearize_tol >= 0):
@@ -144,6 +168,8 @@ class MPCSettings:
 PRESETS: dict[str, MPCSettings] = {
     "legacy": MPCSettings(),
     "default": MPCSettings(dynamics="direct", relinearize_tol=0.1, prediction_tol=1e-3, solver=MPC_SETTINGS),
+    "fast": MPCSettings(dynamics="direct", relinearize_tol=0.1, prediction_tol=1e-3, solver=MPC_SETTINGS,
+                        model_steps=5, fd_centred=False),
 }
 DEFAULT_PRESET = "default"
 
@@ -185,12 +211,14 @@ class MPC(Controller):
         self.lo, self.hi = env.model.actuator_ctrlrange.T.copy()
         T, dt = len(t), env.dt
         self.dt = dt
-        self.H = H = max(1, int(round(s.horizon / dt)))
+        self.ms = ms = 1 if env.contact.external else s.model_steps
+        self.H = H = max(1, int(round(s.horizon / (dt * ms))))  # model steps
+        Hf = H * ms  # simulation steps
         xT = np.concatenate(plan.sample(t[-1] + dt)[:2], axis=1)[0]
-        # the reference padded by H steps at the plan's final state (and its last control)
-        self.Xp = np.vstack((X_ref, np.repeat(xT[None], H + 1, axis=0)))
-        self.Up = np.vstack((U_ref, np.repeat(U_ref[-1:], H, axis=0)))
-        self.Qk, self.R, Qf = self.cost.matrices(env.model, self.Xp, dt)
+        # the reference padded by Hf steps at the plan's final state (and its last control)
+        Xp = np.vstack((X_ref, np.repeat(xT[None], Hf + 1, axis=0)))
+        Up = np.vstack((U_ref, np.repeat(U_ref[-1:], Hf, axis=0)))
+        Qk, self.R, Qf = self.cost.matrices(env.model, Xp, dt)
         if s.rest_s > 0 and (s.rest_velocity_scale != 1.0 or s.rest_position_scale != 1.0):
             w = self.cost.weights
             rest = TrackingCost({**w, "base_vel": w["base_vel"] * s.rest_velocity_scale,
@@ -198,17 +226,11 @@ class MPC(Controller):
                                  "base_pos": w["base_pos"] * s.rest_position_scale,
                                  "base_angle": w["base_angle"] * s.rest_position_scale,
                                  "joint_pos": w["joint_pos"] * s.rest_position_scale}, s.track)
-            Qr, _, Qf = rest.matrices(env.model, self.Xp, dt)
+            Qr, _, Qf = rest.matrices(env.model, Xp, dt)
             k_rest = max(0, T - int(round(s.rest_s / dt)))
-            self.Qk[k_rest:] = Qr[k_rest:]
-        if s.dynamics == "env":
-            self.dynamics = EnvDynamics(self.sim, eps=s.eps, every=s.every)
-        else:
-            Q, R, _ = weight_matrices(env.model, self.cost.weights, dt)
-            self.dynamics = DirectDynamics(self.sim, len(self.Xp), np.sqrt(dt / np.diag(Q)), np.sqrt(dt / np.diag(R)),
-                                           eps=s.eps, relinearize_tol=s.relinearize_tol)
+            Qk[k_rest:] = Qr[k_rest:]
         # TVLQR along the plan: gains for warm-start tails, cost-to-go P for the terminal cost
-        key = ("mpc-tvlqr", plan_fingerprint(plan), env.robot, env.sim_contact, float(dt), T, float(t[0]), H,
+        key = ("mpc-tvlqr", plan_fingerprint(plan), env.robot, env.sim_contact, float(dt), T, float(t[0]), Hf,
                s.every, s.eps, s.rest_s, s.rest_velocity_scale, s.rest_position_scale) + self.cost.key()
         hit = GAINS.get(key)
         if hit is not None:
@@ -216,11 +238,25 @@ class MPC(Controller):
             self.cached = True
         else:
             A, B = linearize_along(Linearizer(env, eps=s.eps), X_ref, U_ref, s.every)
-            K, P = riccati(A, B, self.Qk[:T], self.R, Qf)
+            K, P = riccati(A, B, Qk[:T], self.R, Qf)
             GAINS.put(key, {"K": K, "P": P})
             self.cached = False
-        self.K = np.concatenate((K, np.repeat(K[-1:], H, axis=0)))
-        self.P = np.concatenate((P, np.repeat(Qf[None], H, axis=0)))
+        K = np.concatenate((K, np.repeat(K[-1:], Hf, axis=0)))
+        P = np.concatenate((P, np.repeat(Qf[None], Hf, axis=0)))
+        # the MPC's grid: every ms-th simulation step. The weights are per step (Bryson: dt /
+        # tolerance², tracking.weight_matrices), so a model step of ms × dt weighs ms times
+        # one simulation step; the cost-to-go P is per state, the same on either grid.
+        self.Xp, self.Up, self.K, self.P = Xp[::ms], Up[::ms], K[::ms], P[::ms]
+        self.Qk = Qk[::ms] * ms if ms > 1 else Qk
+        self.Rm = self.R * ms
+        if ms > 1:  # the private model takes ms simulation steps' time per step (same substeps)
+            self.sim.model.opt.timestep *= ms
+        if s.dynamics == "env":
+            self.dynamics = EnvDynamics(self.sim, eps=s.eps, every=s.every)
+        else:
+            Q, R, _ = weight_matrices(env.model, self.cost.weights, dt)
+            self.dynamics = DirectDynamics(self.sim, len(self.Xp), np.sqrt(dt / np.diag(Q)), np.sqrt(dt / np.diag(R)),
+                                           eps=s.eps, relinearize_tol=s.relinearize_tol, centred=s.fd_centred)
         self.k0, self.Xs, self.Us, self.Gs = None, None, None, None
         self.last_solve_k, self.pending = None, None
         self.solves, self.solve_time_s, self.mu = 0, 0.0, s.solver.mu_init
@@ -232,13 +268,13 @@ class MPC(Controller):
 
     # ------------------------------------------------------------------ online part
     def _warm_start(self, k):
-        """Nominal controls and gains for the window [k, k+H): the last solution shifted, its tail
-        the plan with the TVLQR gains."""
+        """Nominal controls and gains for the window of model steps [k, k+H) (simulation step
+        k × ms): the last solution shifted, its tail the plan with the TVLQR gains."""
         H = self.H
         Xr, Ur = self.Xp[k:k + H + 1], self.Up[k:k + H]
         Xn, Un, G = Xr.copy(), Ur.copy(), -self.K[k:k + H].copy()
         if self.Us is not None:
-            j = k - self.k0
+            j = k - self.k0 // self.ms
             n = H - j
             if n > 0:
                 Xn[:n + 1], Un[:n], G[:n] = self.Xs[j:], self.Us[j:], self.Gs[j:]
@@ -250,13 +286,14 @@ class MPC(Controller):
         t0 = time.perf_counter()
         s, H, dyn = self.settings, self.H, self.dynamics
         deadline = None if self.budget is None or self.Us is None else t0 + self.budget
+        k_sim, k = k, k // self.ms  # simulation step, model step (replan is a multiple of ms)
         Xr, Ur = self.Xp[k:k + H + 1], self.Up[k:k + H]
-        problem = ILQRProblem(Xr, Ur, self.Qk[k:k + H], self.R, self.P[k + H], Xr[H], self.lo, self.hi)
+        problem = ILQRProblem(Xr, Ur, self.Qk[k:k + H], self.Rm, self.P[k + H], Xr[H], self.lo, self.hi)
         dyn.offset = k
         Xn, Un, G = self._warm_start(k)
         X = None
         if s.prediction_tol is not None and self.Us is not None and s.dynamics == "direct":
-            j = k - self.k0
+            j = k - self.k0 // self.ms
             n = H - j
             if 0 < n and np.max(np.abs(x - self.Xs[j]) * dyn.inv_x) <= s.prediction_tol:
                 Xt, Ut = dyn.rollout(Xn[n], Xn[n:], Un[n:], np.zeros_like(Un[n:]), G[n:], 0.0)
@@ -271,7 +308,7 @@ class MPC(Controller):
             Xn, Un, G = Xr.copy(), Ur.copy(), -self.K[k:k + H]
             X, U = dyn.rollout(x, Xn, Un, np.zeros_like(Un), G, 0.0)
         if X is None:
-            return (k, Xn, Un, G), None
+            return (k_sim, Xn, Un, G), None
         J = problem.cost(X, U)
         iterations = s.first_iterations if self.Us is None else s.iterations
         res = solve(dyn, problem, x, X, U, J, G, iterations, s.solver, mu=self.mu, deadline=deadline)
@@ -284,7 +321,7 @@ class MPC(Controller):
         self.backward_passes += res.backward_passes
         self.candidates += res.rollouts
         self.stops[res.reason] = self.stops.get(res.reason, 0) + 1
-        return (k, res.X, res.U, res.G), elapsed
+        return (k_sim, res.X, res.U, res.G), elapsed
 
     def _adopt(self, sol):
         self.k0, self.Xs, self.Us, self.Gs = sol
@@ -308,8 +345,11 @@ class MPC(Controller):
                     self.pending = (k + late, sol)
                 else:
                     self._adopt(sol)
-        j = min(k - self.k0, len(self.Us) - 1)
-        return self.Us[j] + self.Gs[j] @ (x - self.Xs[j])
+        j, r = divmod(k - self.k0, self.ms)
+        if j >= len(self.Us):
+            j, r = len(self.Us) - 1, 0
+        xs = self.Xs[j] if r == 0 else self.Xs[j] + (r / self.ms) * (self.Xs[j + 1] - self.Xs[j])
+        return self.Us[j] + self.Gs[j] @ (x - xs)
 
     def timing(self) -> dict:
         """Per-solve wall-clock percentiles (ms), deadline misses, and where the time went."""
@@ -336,7 +376,7 @@ class MPC(Controller):
         s = self.settings
         out = {"preset": self.preset, "every": s.every, "eps": s.eps, "track": s.track, "weights": self.cost.weights,
                "linearization_time_s": self.linearization_time_s, "cached": self.cached,
-               "horizon_s": s.horizon, "replan_steps": s.replan, "iterations": s.iterations,
+               "horizon_s": s.horizon, "replan_steps": s.replan, "model_steps": s.model_steps, "iterations": s.iterations,
                "first_iterations": s.first_iterations, "dynamics": s.dynamics,
                "relinearize_tol": s.relinearize_tol, "realtime": s.realtime}
         out.update(self.timing())
