@@ -55,6 +55,10 @@ class Task:
         tilt_dofs: qpos indices of the base's tilt angles (pitch; roll and pitch for hopper3d).
         min_torso_height, max_tilt: the fall rule (:meth:`fallen`): base height below this, m,
             or the torso's up axis tilted more than this from vertical, rad.
+        scene: the task's MJCF scene relative to the robot's folder (None: the flat
+            ``scene.xml``); a terrain scene adds boxes to the floor (:mod:`assets.terrain`).
+        goal_height: top of the ground under the goal, m: the goal state stands this much
+            higher (a step's top for ``step_up``).
     """
 
     robot: str
@@ -79,6 +83,8 @@ class Task:
     tilt_dofs: tuple = (2,)
     min_torso_height: float = 0.25
     max_tilt: float = 1.0
+    scene: str | None = None
+    goal_height: float = 0.0
 
     # ----------------------------------------------------------------- derived
     @property
@@ -100,6 +106,7 @@ class Task:
         q = np.array(self.q_stand, dtype=float)
         for dof, value in zip(self.goal_dofs, g):
             q[dof] = value
+        q[self.height_dof] += self.goal_height
         return np.concatenate([q, np.zeros(self.nq)])
 
     def check_goal(self, goal=None) -> np.ndarray:
@@ -200,13 +207,25 @@ MAX_PLAN_DURATION_S = 60.0
 _HOP_FAR = replace(_PLANAR_HOPPER, name="hop_far", goal=(3.0,), duration=4.0, nodes=120, goal_range=(-4.0, 4.0))
 #: biped: 3 m in 4 s, ending at rest (measured: alternating steps)
 _WALK = replace(_BIPED, name="walk", goal=(3.0,), duration=4.0, nodes=100, goal_range=(-4.0, 4.0))
+#: planar hopper: onto the 10-cm box whose near face is 0.6 m ahead (terrain/scene_step.xml),
+#: ending at rest on top of it, 1.0 m ahead (the box spans x = 0.6 … 1.6 m). The goal range
+#: keeps the goal on the box's top.
+_STEP_UP = replace(_PLANAR_HOPPER, name="step_up", goal=(1.0,), duration=2.0, nodes=60, goal_range=(0.7, 1.5),
+                   scene="terrain/scene_step.xml", goal_height=0.1)
 
 TASKS: dict[str, dict[str, Task]] = {
-    "planar_hopper": {"hop_forward": _PLANAR_HOPPER, "hop_far": _HOP_FAR},
+    "planar_hopper": {"hop_forward": _PLANAR_HOPPER, "hop_far": _HOP_FAR, "step_up": _STEP_UP},
     "hopper3d": {"hop_diagonal": _HOPPER3D},
     "biped": {"step_forward": _BIPED, "walk": _WALK},
 }
 assert set(TASKS) == set(ROBOTS)
+
+
+def task_scene(robot: str, task: str | None) -> str | None:
+    """The MJCF scene of ``robot``'s task ``task`` (None: the flat scene; also for an unknown
+    task name, as in a plan file written before the task existed)."""
+    spec = TASKS.get(robot, {}).get(task) if task is not None else None
+    return None if spec is None else spec.scene
 
 
 def get_task(robot: str, task: str | None = None) -> Task:

@@ -42,7 +42,7 @@ def _solve(robot, contact="soft", scheme="hermite_simpson", warm=None, **task_kw
 def _flight_drift(traj) -> float:
     from trajopt.model import RobotModel
 
-    robot = RobotModel(traj.meta["robot"])
+    robot = RobotModel(traj.meta["robot"], scene=task_scene(traj.meta["robot"], traj.meta.get("task")))
     touchdown = int(np.argmax(np.linalg.norm(traj.contact_force[:, :, 2], axis=1) > 1.0))
     com_x = np.array([float(robot.com(q)[0]) for q in traj.q[: max(touchdown, 1)]])
     return float(np.max(np.abs(com_x - com_x[0])))

@@ -83,7 +83,7 @@ class ThroughContactEnv(MujocoEnv, utils.EzPickle):
         self.task.initial_state(initial_height)  # validates the height (ValueError)
         self._initial_height = initial_height
         self._terminate_when_fallen = bool(terminate_when_fallen)
-        path = Path(assets.mjcf_path(self.robot) if xml_file is None else xml_file).expanduser()
+        path = Path(assets.mjcf_path(self.robot, self.task.scene) if xml_file is None else xml_file).expanduser()
         if not path.is_file():
             raise ValueError(f"xml_file {str(path)!r} does not exist")
 

@@ -262,6 +262,10 @@ class _ExternalGround(ContactVariant):
         if len(set(self.body_ids.tolist())) != len(self.body_ids):
             raise ValueError("two foot sites on one body are not supported")
         self._vel = np.zeros(6)
+        from assets.terrain import Terrain
+
+        #: the scene's ground (assets.terrain): the flat floor keeps the z-is-the-gap path below
+        self.terrain = Terrain.from_model(model)
         self.stance_load = float(model.body_subtreemass[0] * -model.opt.gravity[2]) / len(self.site_ids)
 
     def explicit_laws(self, model) -> list[tuple[str, float, float, float]]:
@@ -289,15 +293,34 @@ class _ExternalGround(ContactVariant):
     def apply(self, model, data):
         # once per physics step: scalar Python floats throughout (numpy's per-call overhead on
         # 3-vectors was most of the external variants' step time)
+        flat = self.terrain.flat
         for i, (s, b) in enumerate(zip(self.site_ids, self.body_ids)):
             px, py, pz = data.site_xpos[s].tolist()
             mujoco.mj_objectVelocity(model, data, mujoco.mjtObj.mjOBJ_SITE, s, self._vel, 0)
-            f = fx, fy, fz = self._force(i, pz - self.radius[i], self._vel[3:].tolist())
+            if flat:
+                f = fx, fy, fz = self._force(i, pz - self.radius[i], self._vel[3:].tolist())
+            else:
+                f = fx, fy, fz = self._terrain_force(i, (px, py, pz), self._vel[3:])
             self.last_force[i] = f
             cx, cy, cz = data.xipos[b].tolist()
             ax, ay, az = px - cx, py - cy, pz - cz
             # the force at the site plus its torque (p_site − p_com) × F about the body's CoM
             data.xfrc_applied[b] = (fx, fy, fz, ay * fz - az * fy, az * fx - ax * fz, ax * fy - ay * fx)
+
+
+    def _terrain_force(self, i, p, vel):
+        """The law of :meth:`_force` in the ground's contact frame at the foot (normal n from
+        the terrain distance's gradient, planar tangent t = (n_z, 0, −n_x)), back in world
+        components — the planner's frame (trajopt.contact.base)."""
+        from assets.terrain import planar_tangent
+
+        n = self.terrain.normal(p)
+        t = np.array(planar_tangent(n), dtype=float)
+        ey = np.array([0.0, 1.0, 0.0])
+        local = self._force(i, self.terrain.distance(p) - self.radius[i],
+                            [float(t @ vel), float(vel[1]), float(n @ vel)])
+        f = local[0] * t + local[1] * ey + local[2] * n
+        return float(f[0]), float(f[1]), float(f[2])
 
 
 class SmoothContact(_ExternalGround):

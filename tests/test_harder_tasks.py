@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from assets.tasks import get_task
+from assets.tasks import get_task, task_scene
 
 
 def _contact_phases(plan, gap_m: float = 5e-3, min_s: float = 0.04):
@@ -17,7 +17,7 @@ def _contact_phases(plan, gap_m: float = 5e-3, min_s: float = 0.04):
 
     t = np.arange(plan.t[0], plan.t[-1], 2e-3)
     q, v, _ = plan.sample(t)
-    _, gaps, _, _ = kinematics(plan.meta["robot"]).evaluate(q, v)
+    _, gaps, _, _ = kinematics(plan.meta["robot"], task_scene(plan.meta["robot"], plan.meta.get("task"))).evaluate(q, v)
     phases = []
     for f in range(gaps.shape[1]):
         on = gaps[:, f] <= gap_m
@@ -40,11 +40,35 @@ def test_the_new_tasks_are_environment_options():
     assert get_task("planar_hopper").name == "hop_forward"  # the default stays the report's
 
 
-def _solve(robot, task):
+def test_step_up_is_an_environment_option_with_the_step_in_its_scene():
+    """``task="step_up"`` loads ``terrain/scene_step.xml``: MuJoCo's own contact then holds the
+    standing hopper on the step's top (goal state: 10 cm higher), where the flat scene has no step."""
+    import gymnasium
+    import mujoco
+
+    import envs  # noqa: F401
+
+    env = gymnasium.make("PlanarHopper-v0", task="step_up").unwrapped
+    assert mujoco.mj_name2id(env.model, mujoco.mjtObj.mjOBJ_GEOM, "step") >= 0
+    x_goal = env.task.goal_state(env.goal)
+    assert x_goal[1] == pytest.approx(get_task("planar_hopper").q_stand[1] + 0.1)
+    flat = gymnasium.make("PlanarHopper-v0").unwrapped
+    assert mujoco.mj_name2id(flat.model, mujoco.mjtObj.mjOBJ_GEOM, "step") < 0
+    heights = []
+    for e, x in ((env, x_goal), (flat, flat.task.goal_state(flat.goal))):
+        e.reset(seed=0)
+        e.set_state(x[:5], x[5:])
+        for _ in range(50):  # 0.5 s, the controls held at the goal's (the leg spring sags)
+            e.do_simulation(np.array([0.0, x[4]]), e.frame_skip)
+        heights.append(e.data.qpos[1])
+    assert heights[0] - heights[1] == pytest.approx(0.1, abs=2e-3)  # on the step's top, not through it
+
+
+def _solve(robot, task, contact="soft", warm_start=None):
     from trajopt.problem import Problem
     from trajopt.solve import solve
 
-    result = solve(Problem.for_task(robot, task, contact="soft"), scheme="hermite_simpson")
+    result = solve(Problem.for_task(robot, task, contact=contact), scheme="hermite_simpson", warm_start=warm_start)
     assert result.success, result.failure
     return result.trajectory
 
@@ -81,3 +105,56 @@ def test_walk_reaches_three_metres_in_four_or_more_steps_and_ends_at_rest(walk_s
 def test_walk_alternates_feet(walk_steps):
     _, steps = walk_steps
     assert sum(a != b for a, b in zip(steps, steps[1:])) >= 3, steps
+
+
+@pytest.fixture(scope="module")
+def step_plans():
+    """The step-up plans, soft and hard_noslip; the hard cell starts from the soft plan, as in the
+    study (cold, it ran out of iterations)."""
+    soft = _solve("planar_hopper", "step_up", "soft")
+    return {"soft": soft, "hard_noslip": _solve("planar_hopper", "step_up", "hard_noslip", warm_start=soft)}
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("contact", ["soft", "hard_noslip"])
+def test_step_up_hops_over_the_edge_and_ends_at_rest_on_top(step_plans, contact):
+    """The planner finds the hop onto the step (no contact schedule): a stance on the floor
+    before the step's face (x < 0.6 m), stances on the top (foot sphere centre at 0.12 m) and a
+    final rest at x = 1 m, 10 cm up. The hard plan's feet clear the step's edge between the
+    nodes too (the interpolant sampled by the audit: penetration ≤ 1 cm, measured 9 mm; without
+    the transcription's TERRAIN_SAMPLES the cubic cut the edge by 2.4 cm), and no force acts on
+    a foot off the ground."""
+    from trajopt.audit import audit
+    from trajopt.model import RobotModel
+
+    plan = step_plans[contact]
+    robot = RobotModel("planar_hopper", scene="terrain/scene_step.xml")
+    feet = np.array([np.asarray(robot.site_pos(q)).ravel() for q in plan.q])
+    gaps = np.array([robot.foot_heights(q)[0] for q in plan.q])
+    stance = gaps < 0.01
+    assert np.any(stance & (feet[:, 0] < 0.6) & (feet[:, 2] < 0.05)), "no stance on the floor before the step"
+    on_top = stance & (feet[:, 0] > 0.6) & (feet[:, 2] > 0.09)
+    assert on_top[-5:].all(), feet[-5:]
+    assert abs(plan.q[-1, 0] - 1.0) < 0.05
+    assert plan.q[-1, 1] == pytest.approx(get_task("planar_hopper").q_stand[1] + 0.1, abs=0.02)
+    assert np.linalg.norm(plan.v[-1, :2]) < 0.05
+    if contact == "hard_noslip":
+        checks = audit(plan)["checks"]
+        for name in ("penetration", "off_ground_force", "complementarity", "friction_cone"):
+            assert checks[name]["passed"], (name, checks[name])
+
+
+@pytest.mark.slow
+def test_mpc_lands_the_step_up_plan_on_the_step_in_mujoco(step_plans):
+    """Replayed in MuJoCo (its own box contact), the hard_noslip step-up plan tracked by MPC ends
+    on the step within 5 cm of the goal without falling (measured 3–11 mm under all six
+    variants), where open loop leaves the plan by 0.25 m (0.72 m off at the end). At rest at
+    t_f (the success bar) it was in 1 of 6 variants: MPC keeps hopping in place, as on the 3D
+    hopper (the MPC issue)."""
+    from validate.replay import replay
+
+    plan = step_plans["hard_noslip"]
+    mpc = replay(plan, "mpc", "mujoco").metrics
+    assert not mpc["stopped"] and mpc["final_goal_error_m"] < 0.05, mpc
+    ol = replay(plan, "open_loop", "mujoco").metrics
+    assert ol["stopped"] and ol["final_goal_error_m"] > 0.2

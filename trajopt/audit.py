@@ -28,6 +28,8 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
+from assets.tasks import task_scene
+
 #: the limits of the audit, one place (SI units)
 THRESHOLDS = {
     "max_penetration_m": 0.01,          # deepest foot penetration anywhere on the interpolant
@@ -110,7 +112,7 @@ def audit(plan, robot=None, per_interval: int = SAMPLES_PER_INTERVAL) -> dict:
     """
     from trajopt.model import RobotModel
 
-    robot = robot or RobotModel(plan.meta["robot"])
+    robot = robot or RobotModel(plan.meta["robot"], scene=task_scene(plan.meta["robot"], plan.meta.get("task")))
     W = robot.weight
     mass = float(np.sum(robot.mj.body_mass[1:]))
     gravity = np.asarray(robot.mj.opt.gravity, dtype=float)
@@ -127,7 +129,10 @@ def audit(plan, robot=None, per_interval: int = SAMPLES_PER_INTERVAL) -> dict:
     mu = np.array([c.mu for c in robot.contacts])
     if nc:
         pos = np.asarray(kin.site_pos.map(T)(q.T)).T.reshape(T, nc, 3)
-        gaps = pos[:, :, 2] - radii[None, :]
+        if robot.terrain.flat:
+            gaps = pos[:, :, 2] - radii[None, :]
+        else:  # distance to the task scene's ground (assets.terrain)
+            gaps = np.array([[robot.terrain.distance(p) for p in row] for row in pos]) - radii[None, :]
     else:
         gaps = np.full((T, 0), np.inf)
     F = interpolated_forces(plan, t, q, v, robot, soft) if nc else np.zeros((T, 0, 3))
@@ -218,7 +223,7 @@ def first_flight_drift(plan, robot=None, force_threshold_N: float = 1.0,
     transcription's own motion breaks momentum conservation in the air."""
     from trajopt.model import RobotModel
 
-    robot = robot or RobotModel(plan.meta["robot"])
+    robot = robot or RobotModel(plan.meta["robot"], scene=task_scene(plan.meta["robot"], plan.meta.get("task")))
     kin = _Kinematics(robot)
     soft = _soft_model(plan, robot) if plan.meta.get("contact") == "soft" else None
     t = fine_times(plan.t, per_interval)

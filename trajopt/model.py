@@ -35,6 +35,7 @@ import mujoco
 import numpy as np
 
 import assets
+from assets.terrain import Terrain
 from assets.mjcf_spec import MJCFConventionError, custom_numeric, custom_text, foot_sites
 from trajopt.rigid_body import RigidBodyTree, UnsupportedModelError
 
@@ -82,12 +83,17 @@ class RobotModel:
 
     Args:
         mjcf: a robot name (``planar_hopper``, ``hopper3d``, ``biped``) or a path to an MJCF.
+        scene: with a robot name, a task scene of its folder (``Task.scene``, e.g.
+            ``terrain/scene_step.xml``); its ground is :attr:`terrain`.
     """
 
-    def __init__(self, mjcf: str | Path):
+    def __init__(self, mjcf: str | Path, scene: str | None = None):
+        self.scene = scene
         if isinstance(mjcf, str) and mjcf in assets.ROBOTS:
             self.robot = mjcf
-            path = assets.mjcf_path(mjcf)
+            path = assets.mjcf_path(mjcf, scene)
+        elif scene is not None:
+            raise ValueError("a scene needs a robot name, not an MJCF path")
         else:
             path = Path(mjcf).resolve()
             if not path.is_file():
@@ -95,6 +101,8 @@ class RobotModel:
             self.robot = path.parent.name if path.parent.name in assets.ROBOTS else path.stem
         self.path = path
         self.mj = mujoco.MjModel.from_xml_path(str(path))
+        #: the ground: flat floor, or floor plus boxes (assets.terrain; contact gaps and frames)
+        self.terrain = Terrain.from_model(self.mj) if self.robot in assets.ROBOTS else Terrain()
         self.tree = RigidBodyTree(self.mj)
         self._check_actuators()
         m = self.mj
@@ -119,7 +127,7 @@ class RobotModel:
     @cached_property
     def mjcf_sha256(self) -> str | None:
         """sha256 of the robot's MJCF files (``assets.mjcf_sha256``); None for a foreign MJCF."""
-        return assets.mjcf_sha256(self.robot) if self.robot in assets.ROBOTS else None
+        return assets.mjcf_sha256(self.robot, self.scene) if self.robot in assets.ROBOTS else None
 
     @cached_property
     def tangent_axes(self) -> tuple[int, ...]:
@@ -272,9 +280,12 @@ class RobotModel:
 
     # ------------------------------------------------------------------ numeric helpers
     def foot_heights(self, q) -> np.ndarray:
-        """(nc,) signed distance Φ of each foot sphere to the floor at numeric q, m."""
+        """(nc,) signed distance Φ of each foot sphere to the ground at numeric q, m."""
         p = np.asarray(self.site_pos(q)).reshape(self.nc, 3)
-        return p[:, 2] - np.array([c.radius for c in self.contacts])
+        r = np.array([c.radius for c in self.contacts])
+        if self.terrain.flat:
+            return p[:, 2] - r
+        return np.array([self.terrain.distance(pc) for pc in p]) - r
 
 
 def cholesky_solve(A: ca.SX, b: ca.SX) -> ca.SX:

@@ -111,7 +111,18 @@ class Problem:
         if hdof is None or not gdofs:
             return x
         g = float(np.linalg.norm(self.robot.mj.opt.gravity)) or 9.81
-        drop = max(self.x0[hdof] - self.x_goal[hdof], 0.0)
+        # on terrain (assets.terrain) the standing height follows the ground under the base:
+        # z_stand(x) = goal z − ground(goal) + ground(x); 0 on the flat floor (same numbers)
+        terrain = getattr(self.robot, "terrain", None)
+
+        def ground(xb):  # with a 0.1-m margin: the guessed foot clears an edge before it
+            if terrain is None or terrain.flat:
+                return 0.0
+            return terrain.height(xb[0], xb[1] if len(xb) > 1 else 0.0, margin=0.1)
+
+        axes = [self.x_goal[d] for d in gdofs]
+        z_flat = self.x_goal[hdof] - ground(axes)
+        drop = max(self.x0[hdof] - (z_flat + ground([self.x0[d] for d in gdofs])), 0.0)
         t_land = min(np.sqrt(2 * drop / g), 0.5 * self.duration)
         if t <= t_land:
             x[: nv] = self.x0[: nv]
@@ -127,6 +138,8 @@ class Problem:
         for d in gdofs:
             x[d] = self.x0[d] + smooth * (self.x_goal[d] - self.x0[d])
             x[nv + d] = dsmooth * (self.x_goal[d] - self.x0[d])
+        if terrain is not None and not terrain.flat:
+            x[hdof] = z_flat + ground([x[d] for d in gdofs])
         return x
 
     # ------------------------------------------------------------------ factory
@@ -136,8 +149,15 @@ class Problem:
                  initial_height: float | None = None, variable_dt: bool = False,
                  r_rate: float | None = None) -> "Problem":
         """The report's task for ``robot`` (the names of docs/ARCHITECTURE.md), weights from ``assets.tasks``."""
-        model = robot if isinstance(robot, RobotModel) else RobotModel(robot)
-        spec: Task = get_task(model.robot, task)
+        if isinstance(robot, RobotModel):
+            model = robot
+            spec: Task = get_task(model.robot, task)
+            if getattr(model, "scene", None) != spec.scene:
+                raise ValueError(f"task {spec.name} needs the robot model of scene {spec.scene!r}, "
+                                 f"got {getattr(model, 'scene', None)!r}")
+        else:
+            spec = get_task(robot, task)
+            model = RobotModel(robot, scene=spec.scene)
         goal_arr = spec.check_goal(goal)
         q0, v0 = spec.initial_state(initial_height)
         duration = spec.duration if duration is None else float(duration)

@@ -32,6 +32,7 @@ from pathlib import Path
 import numpy as np
 
 import assets
+from assets.tasks import task_scene
 from assets.outputs import write_bytes
 from assets.tasks import MAX_PLAN_DURATION_S, MAX_PLAN_NODES
 from trajopt.plan_meta import PlanMeta, TrajectoryError, check_meta
@@ -186,7 +187,7 @@ class Trajectory:
             raise TrajectoryError(f"{name!r} is corrupt or truncated ({type(exc).__name__})") from None
         traj = cls(**arrays, meta=meta, **optional)
         if check_mjcf and meta.get("robot") is not None:
-            current = assets.mjcf_sha256(meta["robot"])
+            current = assets.mjcf_sha256(meta["robot"], task_scene(meta["robot"], meta.get("task")))
             if meta.get("mjcf_sha256") != current:
                 raise TrajectoryError(
                     f"{name!r} was planned for a different MJCF of {meta['robot']} "

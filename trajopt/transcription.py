@@ -41,6 +41,12 @@ COMPLEMENTARITY_MODES = ("relaxed", "penalty")
 #: 257 N / 0.23 m/s, stance 5e-4 N / 0.003 m/s; Coulomb free 860 N / 1.06 m/s, midpoints 420 N /
 #: 0.24 m/s, stance 2e-3 N / 0.004 m/s.
 CONTACT_TIE_MODES = ("stance", "midpoints", "free")
+#: hard contacts on terrain (assets.terrain, a scene with boxes): the feet must also clear the
+#: ground at these fractions of every interval, on the scheme's own interpolant of q (the
+#: Hermite cubic for Hermite-Simpson, linear otherwise). Nodes and midpoints alone let a plan
+#: climb a 10-cm step within one interval with the foot on the ground at both ends, the cubic
+#: between them cutting the step's edge by 2.4 cm (measured, step_up hard_noslip).
+TERRAIN_SAMPLES = (0.25, 0.75)
 #: accelerations enter the NLP divided by this (m/s², rad/s²): keeps the variables O(1)
 ACCEL_SCALE = 10.0
 
@@ -75,6 +81,9 @@ class Transcription:
         self.midpoint_rate = midpoint_rate  # False: the rate term between nodes only (before 2026-12)
         # soft contact: f0, κ as NLP parameters (a stiffness continuation); else the MJCF's numbers
         self.contact_parameters = contact_parameters
+        terrain = getattr(problem.robot, "terrain", None)
+        #: non-penetration samples between the nodes (TERRAIN_SAMPLES): hard contacts on terrain
+        self.terrain_samples = bool(problem.contact.hard and terrain is not None and not terrain.flat)
         if contact_ties not in CONTACT_TIE_MODES:
             raise ValueError(f"unknown contact tie mode {contact_ties!r}; allowed: {', '.join(CONTACT_TIE_MODES)}")
         self.tie_midpoints = (contact_ties in ("midpoints", "stance") and scheme.uses_midpoint
@@ -272,6 +281,8 @@ class Transcription:
                             self._con(tie - self.eps, -np.inf, 0.0, "complementarity")
                         else:
                             self._con(tie - w[self.tie_slacks[k]], -np.inf, 0.0, "complementarity")
+                if self.terrain_samples:
+                    self._con(self._between_gaps(w[b0.x], w[b1.x], h, scheme), 0.0, np.inf, "contact")
                 x_c = w[mid.x] if mid else None
                 f_c = f_of(mid) if mid else None
                 for d in scheme.defects(w[b0.x], w[b1.x], f_of(b0), f_of(b1), h, x_c, f_c):
@@ -296,6 +307,21 @@ class Transcription:
         self.lbx, self.ubx = np.concatenate(self._lbw), np.concatenate(self._ubw)
         self.lbg, self.ubg = np.concatenate(self._lbg), np.concatenate(self._ubg)
         self.g_kind = np.array(self._g_kind)
+
+    def _between_gaps(self, x0, x1, h, scheme):
+        """The feet's gaps at the TERRAIN_SAMPLES fractions of an interval, on the scheme's
+        interpolant of q (Hermite cubic of q and v for Hermite-Simpson, else linear)."""
+        nv, contact = self.nv, self.problem.contact
+        q0, v0, q1, v1 = x0[:nv], x0[nv:], x1[:nv], x1[nv:]
+        out = []
+        for s in TERRAIN_SAMPLES:
+            if scheme.uses_midpoint:
+                q = ((2 * s**3 - 3 * s**2 + 1) * q0 + (s**3 - 2 * s**2 + s) * h * v0
+                     + (-2 * s**3 + 3 * s**2) * q1 + (s**3 - s**2) * h * v1)
+            else:
+                q = q0 + s * (q1 - q0)
+            out.append(contact.gaps(q))
+        return ca.vertcat(*out)
 
     # ------------------------------------------------------------------ guesses
     def node_times(self, wv: np.ndarray | None = None) -> np.ndarray:

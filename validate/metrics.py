@@ -64,11 +64,14 @@ class Kinematics:
     """Foot gaps, foot positions and CoM of a robot from ``qpos``/``qvel`` samples (the MJCF's
     plain model; MuJoCo's forward kinematics)."""
 
-    def __init__(self, robot: str):
+    def __init__(self, robot: str, scene: str | None = None):
+        from assets.terrain import Terrain
         from envs.contact_variants import foot_geom_ids, foot_site_ids
 
         self.robot = robot
-        self.model = mujoco.MjModel.from_xml_path(str(assets.mjcf_path(robot)))
+        self.model = mujoco.MjModel.from_xml_path(str(assets.mjcf_path(robot, scene)))
+        #: the task scene's ground: gaps are distances to it (the flat floor: z − radius)
+        self.terrain = Terrain.from_model(self.model)
         self.data = mujoco.MjData(self.model)
         self.sites = foot_site_ids(self.model)
         self.radius = self.model.geom_size[foot_geom_ids(self.model), 0].copy()
@@ -94,12 +97,16 @@ class Kinematics:
                 mujoco.mj_comVel(m, d)
                 mujoco.mj_subtreeVel(m, d)
                 comv[k] = d.subtree_linvel[0]
-        return feet, feet[:, :, 2] - self.radius, com, comv
+        if self.terrain.flat:
+            gaps = feet[:, :, 2] - self.radius
+        else:
+            gaps = np.array([[self.terrain.distance(p) for p in row] for row in feet]) - self.radius
+        return feet, gaps, com, comv
 
 
 @lru_cache(maxsize=None)
-def kinematics(robot: str) -> Kinematics:
-    return Kinematics(robot)
+def kinematics(robot: str, scene: str | None = None) -> Kinematics:
+    return Kinematics(robot, scene)
 
 
 # --------------------------------------------------------------------------- pieces
@@ -166,7 +173,7 @@ def rollout_metrics(sim_traj, robot: str, goal=None, plan=None,
     if goal is None and plan is not None:
         goal = plan.meta.get("goal")
     goal = task.check_goal(goal)
-    kin = kinematics(robot)
+    kin = kinematics(robot, task.scene)
     t, q, v = sim_traj.t, sim_traj.q, sim_traj.v
     feet, gaps, com, comv = kin.evaluate(q, v)
     contact = gaps <= CONTACT_GAP_M

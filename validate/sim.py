@@ -200,7 +200,7 @@ class Recorder:
         info = {"robot": env.robot, "task": task.name, "goal": env.goal.tolist(),
                 "goal_dofs": list(task.goal_dofs), "x_goal": task.goal_state(env.goal).tolist(),
                 "scheme": "recorded", "contact": f"sim:{env.sim_contact}", "sim_contact": env.sim_contact,
-                "dt": env.dt, "mjcf_sha256": assets.mjcf_sha256(env.robot),
+                "dt": env.dt, "mjcf_sha256": assets.mjcf_sha256(env.robot, task.scene),
                 "joint_names": [env.model.joint(i).name for i in range(env.model.njnt)],
                 "actuator_names": [env.model.actuator(i).name for i in range(env.model.nu)],
                 "contact_sites": [env.model.site(s).name for s in env.contact.site_ids],

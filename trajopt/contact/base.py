@@ -28,6 +28,9 @@ class ContactModel:
         self.nc = robot.nc
         self.axes = robot.tangent_axes
         self.W = robot.weight
+        self.terrain = getattr(robot, "terrain", None)
+        if self.terrain is not None and not self.terrain.flat and self.axes != (0,):
+            raise ValueError("terrain boxes are supported for robots that move in the x-z plane only")
 
     # ---------------------------------------------------------------- variables
     @property
@@ -47,12 +50,65 @@ class ContactModel:
 
     # ---------------------------------------------------------------- geometry
     def gap_and_velocity(self, q, v):
-        """Per contact: Φ (signed distance foot sphere – floor, m) and the site velocity (3,)."""
+        """Per contact: Φ (signed distance foot sphere – ground, m) and the site velocity (3,) in
+        the contact frame's components: index 2 the normal, the tangential axes at their world
+        indices. On the flat floor that frame is the world's; on terrain (assets.terrain) the
+        normal is the distance's gradient and the (planar) tangent ``(n_z, 0, −n_x)``, and the
+        models' forces, written in the same components, go back through :meth:`to_world`."""
         p = self.robot.site_pos(q)
         pdot = self.robot.site_vel(q, v)
-        gaps = [p[3 * c + 2] - self.robot.contacts[c].radius for c in range(self.nc)]
-        vels = [pdot[3 * c: 3 * c + 3] for c in range(self.nc)]
+        if self.terrain is None or self.terrain.flat:
+            gaps = [p[3 * c + 2] - self.robot.contacts[c].radius for c in range(self.nc)]
+            vels = [pdot[3 * c: 3 * c + 3] for c in range(self.nc)]
+            return gaps, vels
+        gaps, vels = [], []
+        for c in range(self.nc):
+            pc, vc = p[3 * c: 3 * c + 3], pdot[3 * c: 3 * c + 3]
+            d, n, t = self._ground()(pc)
+            gaps.append(d - self.robot.contacts[c].radius)
+            vels.append(ca.vertcat(ca.dot(t, vc), ca.dot(ca.DM([0, 1, 0]), vc), ca.dot(n, vc)))
         return gaps, vels
+
+    def gaps(self, q):
+        """(nc,) gap expressions Φ(q) alone (the non-penetration samples between the nodes on
+        terrain, ``trajopt.transcription.TERRAIN_SAMPLES``)."""
+        p = self.robot.site_pos(q)
+        if self.terrain is None or self.terrain.flat:
+            return ca.vertcat(*[p[3 * c + 2] - self.robot.contacts[c].radius for c in range(self.nc)])
+        return ca.vertcat(*[self._ground()(p[3 * c: 3 * c + 3])[0] - self.robot.contacts[c].radius
+                            for c in range(self.nc)])
+
+    def _ground(self):
+        """CasADi Function p (3,) -> (distance, unit normal (3,), tangent (3,)) of the terrain,
+        built once (the normal is the gradient of the smooth distance, normalised)."""
+        fn = getattr(self, "_ground_fn", None)
+        if fn is None:
+            from assets.terrain import planar_tangent
+
+            p = ca.SX.sym("p", 3)
+            d = self.terrain.distance(p, ca)
+            g = ca.gradient(d, p)
+            n = g / ca.sqrt(ca.dot(g, g) + 1e-18)
+            fn = self._ground_fn = ca.Function("ground", [p], [d, n, ca.vertcat(*planar_tangent(n))])
+        return fn
+
+    def _frame(self, pc):
+        """(normal, tangent) 3-vectors of the ground at the point pc (terrain only)."""
+        _, n, t = self._ground()(pc)
+        return n, t
+
+    def to_world(self, q, local):
+        """World-frame forces (3 nc,) from forces in the contact frames' components (see
+        :meth:`gap_and_velocity`): identity on the flat floor."""
+        if self.terrain is None or self.terrain.flat:
+            return local
+        p = self.robot.site_pos(q)
+        out = []
+        for c in range(self.nc):
+            n, t = self._frame(p[3 * c: 3 * c + 3])
+            f = local[3 * c: 3 * c + 3]
+            out.append(f[0] * t + f[1] * ca.DM([0, 1, 0]) + f[2] * n)
+        return ca.vertcat(*out)
 
     # ---------------------------------------------------------------- physics
     def forces(self, q, v, z):
@@ -102,7 +158,7 @@ class HardContact(ContactModel):
             for axis, lt in zip(self.axes, lts):
                 f[axis] = self.W * lt
             out.append(ca.vertcat(*f))
-        return ca.vertcat(*out)
+        return self.to_world(q, ca.vertcat(*out))
 
 
 class NoContact(ContactModel):

@@ -99,4 +99,4 @@ class SoftContact(ContactModel):
             for axis in self.axes:
                 f[axis] = -mu * fn * ca.tanh(vels[c][axis] / self.upsilon_hat)
             out.append(ca.vertcat(*f))
-        return ca.vertcat(*out)
+        return self.to_world(q, ca.vertcat(*out))
