@@ -59,6 +59,8 @@ class Task:
             ``scene.xml``); a terrain scene adds boxes to the floor (:mod:`assets.terrain`).
         goal_height: top of the ground under the goal, m: the goal state stands this much
             higher (a step's top for ``step_up``).
+        waypoints: ((t_s, (x[, y])), ...): base positions the planner must pass within
+            ``goal_tolerance`` of, at the node nearest t_s (``hop_around``).
     """
 
     robot: str
@@ -85,6 +87,7 @@ class Task:
     max_tilt: float = 1.0
     scene: str | None = None
     goal_height: float = 0.0
+    waypoints: tuple = ()
 
     # ----------------------------------------------------------------- derived
     @property
@@ -213,9 +216,13 @@ _WALK = replace(_BIPED, name="walk", goal=(3.0,), duration=4.0, nodes=100, goal_
 _STEP_UP = replace(_PLANAR_HOPPER, name="step_up", goal=(1.0,), duration=2.0, nodes=60, goal_range=(0.7, 1.5),
                    scene="terrain/scene_step.xml", goal_height=0.1)
 
+#: 3D hopper: out to (1, 0) by t = 1.5 s and back to (0, 0.5), ending at rest, in 3 s
+_HOP_AROUND = replace(_HOPPER3D, name="hop_around", goal=(0.0, 0.5), duration=3.0, nodes=75,
+                      waypoints=((1.5, (1.0, 0.0)),))
+
 TASKS: dict[str, dict[str, Task]] = {
     "planar_hopper": {"hop_forward": _PLANAR_HOPPER, "hop_far": _HOP_FAR, "step_up": _STEP_UP},
-    "hopper3d": {"hop_diagonal": _HOPPER3D},
+    "hopper3d": {"hop_diagonal": _HOPPER3D, "hop_around": _HOP_AROUND},
     "biped": {"step_forward": _BIPED, "walk": _WALK},
 }
 assert set(TASKS) == set(ROBOTS)

@@ -158,3 +158,24 @@ def test_mpc_lands_the_step_up_plan_on_the_step_in_mujoco(step_plans):
     assert not mpc["stopped"] and mpc["final_goal_error_m"] < 0.05, mpc
     ol = replay(plan, "open_loop", "mujoco").metrics
     assert ol["stopped"] and ol["final_goal_error_m"] > 0.2
+
+
+@pytest.mark.slow
+def test_hop_around_passes_its_waypoint_and_returns():
+    """``hop_around``: the 3D hopper is held to pass within the goal tolerance of (1, 0) at the
+    node nearest t = 1.5 s (a hard constraint of the transcription) and to end at rest at
+    (0, 0.5). Measured: 36 s (soft Hermite-Simpson, 75 nodes, under load), through
+    (0.95, 0.05) — on the tolerance box's corner."""
+    import gymnasium
+
+    import envs  # noqa: F401
+
+    task = get_task("hopper3d", "hop_around")
+    assert gymnasium.make("Hopper3D-v0", task="hop_around").unwrapped.goal.tolist() == [0.0, 0.5]
+    plan = _solve("hopper3d", "hop_around")
+    (tw, xy), = task.waypoints
+    k = int(np.argmin(np.abs(plan.t - tw)))
+    assert np.all(np.abs(plan.q[k, :2] - np.array(xy)) <= task.goal_tolerance + 1e-6), plan.q[k, :2]
+    assert np.linalg.norm(plan.q[-1, :2] - np.array(task.goal)) < task.goal_tolerance
+    assert np.linalg.norm(plan.v[-1, :3]) < 0.05
+    assert np.max(plan.q[:, 0]) > 0.9  # it really went out to x = 1

@@ -44,6 +44,9 @@ class Problem:
         fixed_duration: with variable_dt, keep Σ ΔT_k = duration.
         x_lower, x_upper: (nx,) state bounds; u_lower, u_upper: (nu,) control bounds.
         meta: task description for the plan file (robot, task, goal).
+        waypoints: ((t_s, {qpos index: value}, tolerance_m), ...): the base must pass within
+            the tolerance of each value at the node nearest t_s (a hard constraint; a task's
+            ``Task.waypoints``).
     """
 
     robot: RobotModel
@@ -64,6 +67,7 @@ class Problem:
     u_lower: np.ndarray | None = None
     u_upper: np.ndarray | None = None
     meta: dict = field(default_factory=dict)
+    waypoints: tuple = ()
 
     def __post_init__(self):
         r = self.robot
@@ -130,14 +134,24 @@ class Problem:
             x[nv:] = 0.0
             x[nv + hdof] = -g * t
             return x
-        span = 0.6 * (self.duration - t_land)
-        sig = min((t - t_land) / span, 1.0)
+        # keyframes of the goal dofs: the start, each waypoint at its time, the goal at 60 % of
+        # the time left after the last of them; a smoothstep between consecutive keyframes
+        keys = [(t_land, {d: self.x0[d] for d in gdofs})]
+        for tw, values, _ in sorted(self.waypoints, key=lambda w: w[0]):
+            if tw > keys[-1][0]:
+                keys.append((tw, {d: values.get(d, self.x_goal[d]) for d in gdofs}))
+        t_last = keys[-1][0]
+        keys.append((t_last + 0.6 * (self.duration - t_last), {d: self.x_goal[d] for d in gdofs}))
+        i = next((j for j in range(len(keys) - 1) if t < keys[j + 1][0]), len(keys) - 2)
+        (ta, xa), (tb, xb) = keys[i], keys[i + 1]
+        span = tb - ta
+        sig = min((t - ta) / span, 1.0)
         smooth, dsmooth = 3 * sig**2 - 2 * sig**3, (6 * sig - 6 * sig**2) / span
         x[: nv] = self.x_goal[: nv]
         x[nv:] = 0.0
         for d in gdofs:
-            x[d] = self.x0[d] + smooth * (self.x_goal[d] - self.x0[d])
-            x[nv + d] = dsmooth * (self.x_goal[d] - self.x0[d])
+            x[d] = xa[d] + smooth * (xb[d] - xa[d])
+            x[nv + d] = dsmooth * (xb[d] - xa[d])
         if terrain is not None and not terrain.flat:
             x[hdof] = z_flat + ground([x[d] for d in gdofs])
         return x
@@ -179,6 +193,8 @@ class Problem:
             R_rate=(spec.r_rate if r_rate is None else r_rate) / scale**2,
             variable_dt=variable_dt,
             x_lower=x_lo, x_upper=x_hi,
+            waypoints=tuple((float(tw), dict(zip(spec.goal_dofs, map(float, xy))), spec.goal_tolerance)
+                            for tw, xy in spec.waypoints),
             meta={"robot": model.robot, "task": spec.name, "goal": goal_arr.tolist(),
                   "goal_dofs": list(spec.goal_dofs), "height_dof": spec.height_dof, "initial_height": spec.default_height
                   if initial_height is None else float(initial_height), "goal_tolerance_m": spec.goal_tolerance},

@@ -289,6 +289,11 @@ class Transcription:
                     self._con(d, 0.0, 0.0, "defect")
                 cost += scheme.quadrature(running(b0), running(b1), h, running(mid) if mid else None)
                 cost += self._rate_cost(w[b0.u], w[b1.u], w[mid.u] if mid else None, h)
+        t_nodes = self.node_times()
+        for tw, values, tol in p.waypoints:  # pass within tol of each waypoint (Problem.waypoints)
+            k = int(np.argmin(np.abs(t_nodes - tw)))
+            for dof, value in values.items():
+                self._con(w[self.nodes[k].x][dof] - value, -tol, tol, "waypoint")
         if self.tie_nodes:  # a node's force needs the foot on the ground at its neighbour nodes too
             for k, b in enumerate(self.nodes):
                 tie = self._node_tie(w, k, b)
