@@ -131,6 +131,8 @@ CASES = {
                                        "is not a folder"),
     "replay negative divergence threshold": ("validate", ["replay", "plan.npz", "--divergence-threshold", "-1"],
                                              "must be positive"),
+    "study unknown task": ("validate", ["study", "--robot", "biped", "--task", "step_up", "--out", "new_study"],
+                           "unknown task 'step_up' for biped"),
     "study --out is a file": ("validate", ["study", "--robot", "biped", "--out", "a_file"], "not a folder"),
     "study unknown controller": ("validate", ["study", "--robot", "biped", "--controllers", "pd,magic"],
                                  "unknown controller 'magic'"),

@@ -20,7 +20,7 @@ def solve_cell(inputs: dict, warm: dict | None = None) -> dict:
     warm_plan = None
     if warm is not None and warm.get("plan_bytes"):
         warm_plan = Trajectory.from_bytes(warm["plan_bytes"])
-    problem = Problem.for_task(inputs["robot"], contact=inputs["contact"], nodes=inputs.get("nodes"),
+    problem = Problem.for_task(inputs["robot"], inputs.get("task"), contact=inputs["contact"], nodes=inputs.get("nodes"),
                                goal=inputs.get("goal"), initial_height=inputs.get("initial_height"))
     result = solve(problem, scheme=inputs["scheme"], warm_start=warm_plan, max_wall_time=inputs["max_wall_time_s"])
     metrics = {**result.summary(), "solve_status": result.status, "node_id": node_id(),

@@ -58,6 +58,8 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--out", default="results/study",
                    help="study folder: results.sqlite, artefacts/, <robot>/study.{csv,md} (default results/study)")
     s.add_argument("--quick", action="store_true", help="only the soft Hermite-Simpson plan")
+    s.add_argument("--task", default=None, help="a task of the robot(s) instead of the default "
+                                                "(e.g. step_up, hop_around; outputs in <out>/<robot>-<task>/)")
     s.add_argument("--contacts", type=name_list(CONTACT_MODELS, "contact model"), default=None, metavar="A,B",
                    help="planning contact models (default: all three)")
     s.add_argument("--schemes", type=name_list(SCHEMES, "scheme"), default=None, metavar="A,B",
@@ -149,15 +151,23 @@ def cmd_study(args) -> int:
     import envs
     from validate.study import SOLVE_TIMEOUT_S, run_study
 
-    out = output_folder(args.out)
     robots = list(envs.ENV_IDS) if args.all else [args.robot]
+    if args.task is not None:  # checked before anything is written
+        from assets.tasks import get_task
+
+        for robot in robots:
+            try:
+                get_task(robot, args.task)
+            except ValueError as exc:
+                raise UsageError(str(exc)) from None
+    out = output_folder(args.out)
     contacts, schemes = (["soft"], ["hermite_simpson"]) if args.quick else (args.contacts, args.schemes)
     quiet = args.json or not args.no_progress
     log = (lambda *a, **k: None) if quiet else print
     summary = run_study(robots, out, contacts=contacts, schemes=schemes, sim_contacts=args.sim_contacts,
                         controllers=args.controllers, plots=not args.no_plots,
                         timeout=args.solve_timeout or SOLVE_TIMEOUT_S, workers=args.workers, address=args.address,
-                        progress=not args.no_progress, log=log)
+                        progress=not args.no_progress, log=log, task=args.task)
     kept(summary["_run"]["database"])
     if args.json:
         print(json.dumps(summary, default=str))

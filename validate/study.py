@@ -58,23 +58,24 @@ STUDY_CONTROLLERS = ("open_loop", "pd", "tvlqr", "mpc")
 
 
 # --------------------------------------------------------------------------- keys
-def solve_inputs(robot: str, contact: str, scheme: str, warm_key: str | None, timeout) -> dict:
+def solve_inputs(robot: str, contact: str, scheme: str, warm_key: str | None, timeout, task: str | None = None) -> dict:
     """Everything that determines a solve (its key is the content hash of this). ``timeout``:
-    seconds per solve stage, or ``{contact model: seconds}``."""
+    seconds per solve stage, or ``{contact model: seconds}``; ``task``: the robot's task (None:
+    its default; the task's scene is part of the MJCF hash)."""
     import assets
 
     if isinstance(timeout, dict):
         timeout = timeout.get(contact, SOLVE_TIMEOUT_S)
 
-    task = get_task(robot)
-    nodes = task.nodes * SCHEMES[scheme].default_node_factor
-    return {"robot": robot, "task": task.name, "contact": contact, "scheme": scheme, "nodes": nodes,
+    spec = get_task(robot, task)
+    nodes = spec.nodes * SCHEMES[scheme].default_node_factor
+    return {"robot": robot, "task": spec.name, "contact": contact, "scheme": scheme, "nodes": nodes,
             "solver": "ipopt", "warm_start": warm_key, "max_wall_time_s": timeout,
-            "mjcf_sha256": assets.mjcf_sha256(robot), "code": code_version("assets", "trajopt"),
+            "mjcf_sha256": assets.mjcf_sha256(robot, spec.scene), "code": code_version("assets", "trajopt"),
             "deps": dependency_versions()}
 
 
-def solve_cells(robot: str, contacts, schemes, timeout) -> list[tuple]:
+def solve_cells(robot: str, contacts, schemes, timeout, task: str | None = None) -> list[tuple]:
     """The solve cells of ``robot`` as ``(contact, scheme, key, inputs, warm)``, soft first within
     each scheme: a hard cell is warm-started from the soft cell of its scheme (``warm`` is that
     cell's key, part of this cell's inputs), so its key follows from the soft cell's."""
@@ -83,7 +84,7 @@ def solve_cells(robot: str, contacts, schemes, timeout) -> list[tuple]:
         soft_key = None
         for contact in sorted(contacts, key=lambda c: c != "soft"):
             warm = soft_key if contact != "soft" else None
-            inputs = solve_inputs(robot, contact, scheme, warm, timeout)
+            inputs = solve_inputs(robot, contact, scheme, warm, timeout, task)
             key = content_key("solve", **inputs)
             if contact == "soft":
                 soft_key = key
@@ -115,8 +116,10 @@ def replay_cell(plan: dict, controller: str, variant: str) -> dict:
 # --------------------------------------------------------------------------- driver
 def run_study(robots, out, contacts=None, schemes=None, sim_contacts=None, controllers=None,
               plots: bool = True, timeout: float = SOLVE_TIMEOUT_S, workers: int | None = None,
-              address: str | None = None, progress: bool = True, log=print) -> dict:
+              address: str | None = None, progress: bool = True, log=print, task: str | None = None) -> dict:
     """Run the study of ``robots`` into the database at ``out``; returns a summary per robot.
+    ``task``: one task of the robot(s) instead of each robot's default (outputs then go to
+    ``<out>/<robot>-<task>/``).
 
     Rows already in the database (same content key) are not computed again; failed rows are.
     ``timeout``: IPOPT's wall-clock limit per solve stage, s, or ``{contact model: s}``."""
@@ -154,7 +157,7 @@ def run_study(robots, out, contacts=None, schemes=None, sim_contacts=None, contr
 
         for robot in robots:
             soft_refs = {}
-            for contact, scheme, key, inputs, warm in solve_cells(robot, contacts, schemes, timeout):
+            for contact, scheme, key, inputs, warm in solve_cells(robot, contacts, schemes, timeout, task):
                 old = db.row("solves", key)
                 if old is not None and old["status"] in ("ok", "solve_failed"):
                     stats["reused_solves"] += 1
@@ -205,8 +208,8 @@ def run_study(robots, out, contacts=None, schemes=None, sim_contacts=None, contr
                 db.put("replays", key, robot, status, inputs, metrics)
         summary = {}
         for robot in robots:
-            folder = out / robot
-            rows = study_rows(db, robot, contacts, schemes, sim_contacts, controllers, timeout)
+            folder = out / (robot if task is None else f"{robot}-{task}")
+            rows = study_rows(db, robot, contacts, schemes, sim_contacts, controllers, timeout, task)
             write_outputs(db, robot, folder, rows, plots)
             ok = [r for r in rows if r.get("status") == "ok"]
             summary[robot] = {"rows": len(rows), "replays": len(ok),
@@ -220,11 +223,11 @@ def run_study(robots, out, contacts=None, schemes=None, sim_contacts=None, contr
 
 # --------------------------------------------------------------------------- outputs (from the database)
 def study_rows(db: ResultsDB, robot: str, contacts, schemes, sim_contacts, controllers,
-               timeout: float = SOLVE_TIMEOUT_S) -> list[dict]:
+               timeout: float = SOLVE_TIMEOUT_S, task: str | None = None) -> list[dict]:
     """The study's rows of ``robot`` for the chosen cells, from the database (current code
     and versions only: the keys are recomputed), in plan × variant × controller order."""
     rows = []
-    keys = {(c, sch): key for c, sch, key, _, _ in solve_cells(robot, contacts, schemes, timeout)}
+    keys = {(c, sch): key for c, sch, key, _, _ in solve_cells(robot, contacts, schemes, timeout, task)}
     for contact in contacts:
         for scheme in schemes:
             pid = f"{contact}/{scheme}"
