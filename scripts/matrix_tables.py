@@ -85,8 +85,10 @@ def summary_table(by_robot: dict, source: dict) -> dict:
         replays = _ok(all_rows)
         plans = {r["plan_id"] for r in all_rows}
         solved = {r["plan_id"] for r in replays}
+        # the matched case is the soft plans under `smooth` (the planner's own contact law)
         defect = {v: _median([r.get("interval_base_defect_rms_m") for r in replays
-                              if r["controller"] == "open_loop" and r["sim_contact"] == v]) for v in ("smooth", "mujoco")}
+                              if r["controller"] == "open_loop" and r["sim_contact"] == v
+                              and r["plan_contact"] == "soft"]) for v in ("smooth", "mujoco")}
         for ctrl in CONTROLLERS:
             mine = [r for r in replays if r["controller"] == ctrl]
             rows.append([ROBOT_TITLES[robot], ctrl, f"{len(solved)}/{len(plans)}",
@@ -99,12 +101,30 @@ def summary_table(by_robot: dict, source: dict) -> dict:
                      "controller",
             "source": source,
             "notes": "Success = within 5 cm of the goal and standing at t_f. The last column is the median "
-                     "one-interval base defect (each plan interval simulated from the plan's own node) under the "
-                     "matched `smooth` variant (the planner's contact law: the discretisation alone) and under "
-                     "`mujoco` (discretisation plus contact model).",
+                     "one-interval base defect of the soft plans (each plan interval simulated from the plan's own "
+                     "node, open loop) under the matched `smooth` variant (the planner's contact law: the "
+                     "discretisation alone) and under `mujoco` (discretisation plus contact model).",
             "columns": ["robot", "controller", "plans solved", "successes", "within 5 cm",
-                        "median final goal error", "interval defect smooth / mujoco"],
+                        "median final goal error", "soft plans' interval defect smooth / mujoco"],
             "rows": rows}
+
+
+def transfer_table(by_robot: dict, source: dict) -> dict:
+    """MPC successes per robot × plan contact model (rows) and simulator variant (columns), of
+    the 4 schemes' plans: which planning model transfers to which simulator."""
+    rows = []
+    for robot, all_rows in by_robot.items():
+        mpc = [r for r in _ok(all_rows) if r["controller"] == "mpc"]
+        for contact in CONTACTS:
+            line = [ROBOT_TITLES[robot], contact]
+            for v in VARIANTS:
+                cell = [r for r in mpc if r["plan_contact"] == contact and r["sim_contact"] == v]
+                line.append(f"{sum(bool(r['success']) for r in cell)}/{len(cell)}")
+            rows.append(line)
+    return {"title": "Which planning contact model transfers to which simulator: MPC successes of the 4 schemes' "
+                     "plans", "source": source,
+            "notes": "Success = within 5 cm of the goal and standing at t_f; one run per cell.",
+            "columns": ["robot", "plan contact", *VARIANTS], "rows": rows}
 
 
 def main(argv=None) -> int:
@@ -136,6 +156,7 @@ def main(argv=None) -> int:
     out = {f"study_matrix_{'planar' if r == 'planar_hopper' else r}.json": robot_table(r, rows, source)
            for r, rows in by_robot.items()}
     out["study_matrix_summary.json"] = summary_table(by_robot, source)
+    out["study_matrix_transfer.json"] = transfer_table(by_robot, source)
     for name, table in out.items():
         text = json.dumps(table, indent=2, ensure_ascii=False) + "\n"
         if args.write:
