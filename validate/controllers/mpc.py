@@ -39,11 +39,13 @@ Settings. Every constant is in one :class:`MPCSettings`; ``preset`` picks a name
 * ``fast`` — ``default`` on a coarser model: on the MuJoCo-contact variants one model step is
   ``model_steps`` = 5 simulation steps (10 ms; the 0.3-s horizon is 30 steps, re-planned every
   model step), and the linearisation uses forward differences (``fd_centred=False``: half the
-  steps). Measured on the task-default plans (2026-12-17, idle machine, one run each): faster
-  than real time on every MuJoCo variant (planar 1.9–2.2×, biped 1.4–1.8×, 3D hopper 1.3–1.7×)
-  against 0.3–0.5× for ``default``, but 7 of 18 successes against 8 (the biped fell under
-  ``mujoco_stiff``, whose 5-ms contact time constant the 10-ms model cannot represent). Not the
-  default for that reason.
+  steps). Measured on the task-default plans (docs/results: ``mpc_speed``, ``mpc_quality``):
+  faster than real time on every MuJoCo variant (1.25–1.63× under ``mujoco`` at load 2, 13–16×
+  ``legacy`` in the same run; ``default`` 0.24–0.40×) with the same 8 of 18 successes, but a
+  worse median final error (10 mm against 7 mm for ``default``) and a biped that falls under
+  ``mujoco_stiff``, whose 5-ms contact time constant the 10-ms model cannot represent. Not the
+  default for that reason; the external-force variants gain only the forward differences
+  (planar ``smooth`` 0.09 → 0.18×).
 
 Tried and left off by default (single runs on the planar hopper during development, on a
 loaded machine; not in docs/results): re-planning every 10 steps (half the solves; ``mujoco_elliptic`` then falls), a looser
