@@ -4,6 +4,7 @@
     python -m benchmarks.bench_planner contacts  [--repeats 3]   # every robot x contact, Hermite-Simpson
     python -m benchmarks.bench_planner random    [--tasks 20]    # seeded random tasks per robot
     python -m benchmarks.bench_planner scaling                   # N = 25, 50, 100, 200 per scheme
+    python -m benchmarks.bench_planner tasks     [--repeats 3]   # the harder tasks, soft Hermite-Simpson
     python -m benchmarks.bench_planner mx                        # textbook MX vs our SX, ratio
     python -m benchmarks.bench_planner baseline  [--repeats 5] [--robots R ...]  # robot x contact, HS: now vs old settings
     python -m benchmarks.bench_planner all --json results/bench_planner.json
@@ -236,11 +237,38 @@ def machine() -> dict:
             "load_avg_1min": os.getloadavg()[0]}
 
 
+HARDER_TASKS = (("planar_hopper", "hop_far"), ("planar_hopper", "step_up"), ("hopper3d", "hop_around"),
+                ("biped", "walk"))
+
+
+def bench_tasks(repeats: int) -> list[dict]:
+    """The harder tasks of ``assets.tasks`` (their own goal, horizon, nodes and scene), soft
+    contact, Hermite-Simpson: median solve wall and CPU time, iterations, success (the MPC
+    issue's bar: ≤ 60 s each)."""
+    rows = []
+    for robot, task in HARDER_TASKS:
+        walls, cpus, iters, ok = [], [], [], []
+        for _ in range(repeats):
+            c0 = time.process_time()
+            res, wall, _ = _solve(robot, task=task)
+            cpus.append(time.process_time() - c0)
+            walls.append(res.solve_time_s)
+            iters.append(res.iterations)
+            ok.append(bool(res.success))
+        row = {"robot": robot, "task": task, "solve_time_s": statistics.median(walls),
+               "solve_cpu_s": statistics.median(cpus), "iterations": statistics.median(iters),
+               "successes": sum(ok), "repeats": repeats}
+        rows.append(row)
+        print(f"{robot:14s} {task:11s} solve {row['solve_time_s']:6.1f} s wall, {row['solve_cpu_s']:6.1f} s CPU, "
+              f"{row['iterations']:.0f} iterations, {sum(ok)}/{repeats} solved", file=sys.stderr, flush=True)
+    return rows
+
+
 def main(argv=None) -> int:
     import assets
 
     parser = argparse.ArgumentParser(prog="python -m benchmarks.bench_planner")
-    parser.add_argument("what", choices=["schemes", "contacts", "random", "scaling", "mx", "baseline", "all"])
+    parser.add_argument("what", choices=["schemes", "contacts", "random", "scaling", "mx", "baseline", "tasks", "all"])
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--tasks", type=int, default=20)
     parser.add_argument("--workers", type=int, default=None, help="random tasks: CPUs of the local Ray")
@@ -259,6 +287,8 @@ def main(argv=None) -> int:
         out["mx_vs_sx"] = bench_mx_vs_sx(max(1, min(args.repeats, 3)))
     if args.what in ("baseline", "all"):
         out["baseline"] = bench_baseline(args.repeats, args.robots)
+    if args.what in ("tasks", "all"):
+        out["tasks"] = bench_tasks(max(1, min(args.repeats, 3)))
     if args.what in ("scaling", "all"):
         out["scaling"] = bench_scaling()
     out["machine"]["load_avg_1min_end"] = os.getloadavg()[0]
