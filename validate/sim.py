@@ -319,30 +319,3 @@ class Linearizer:
             else:
                 B[:, j] = (self._step(x, u, warm) - self._step(x, u - du, warm)) / e
         return A, B
-        self._set(x, u)
-        mujoco.mj_forward(self.m, self.d)
-        warm = self.d.qacc.copy()
-        if self.env.contact.external:  # forward pass with the external force for the warm start
-            self.env.contact.apply(self.m, self.d)
-            mujoco.mj_forward(self.m, self.d)
-            warm = self.d.qacc.copy()
-        e = self.eps
-        for i in range(self.nx):
-            dx = np.zeros(self.nx)
-            dx[i] = e
-            A[:, i] = (self._step(x + dx, u, warm) - self._step(x - dx, u, warm)) / (2 * e)
-        lo, hi = self.m.actuator_ctrlrange.T
-        limited = self.m.actuator_ctrllimited.astype(bool)
-        for j in range(self.nu):
-            du = np.zeros(self.nu)
-            du[j] = e
-            # as mjd_transitionFD: one-sided at a control limit (MuJoCo clamps ctrl there)
-            up = not (limited[j] and u[j] + e > hi[j])
-            down = not (limited[j] and u[j] - e < lo[j])
-            if up and down:
-                B[:, j] = (self._step(x, u + du, warm) - self._step(x, u - du, warm)) / (2 * e)
-            elif up:
-                B[:, j] = (self._step(x, u + du, warm) - self._step(x, u, warm)) / e
-            else:
-                B[:, j] = (self._step(x, u, warm) - self._step(x, u - du, warm)) / e
-        return A, B
