@@ -418,3 +418,24 @@ def test_synthetic_heatmap_colours_in_the_browser(synthetic, browser):
             width.context.close()
     finally:
         p.context.close()
+
+
+def test_a_second_task_gets_its_own_section_and_supersedes_nothing(tmp_path):
+    """Two tasks of one robot in one database (``validate study --task``): the same (contact,
+    scheme) cell of each is a plan of its own section (``<robot>-<task>``), newer solves of one
+    task never supersede the other's, and each section holds its own replays."""
+    from validate.report.data import extract
+
+    with ResultsDB(tmp_path) as db:
+        for key, task in (("s_default", "hop_forward"), ("s_step", "step_up")):
+            db.put("solves", key, ROBOT, "ok", {"task": task, "code": "new"},
+                   {"contact": "soft", "scheme": "hermite_simpson", "solve_status": "Solve_Succeeded", "success": True})
+            time.sleep(0.01)
+            db.put("replays", f"r_{key}", ROBOT, "ok", {"code": "new"},
+                   {"solve_key": key, "controller": "mpc", "sim_contact": "mujoco", "final_goal_error_m": 0.01})
+    blob = extract(tmp_path)
+    sections = {rb["robot"]: rb for rb in blob["robots"]}
+    assert set(sections) == {ROBOT, f"{ROBOT}-step_up"}
+    assert [c["key"] for c in sections[ROBOT]["cells"]] == ["r_s_default"]
+    assert [c["key"] for c in sections[f"{ROBOT}-step_up"]["cells"]] == ["r_s_step"]
+    assert blob["superseded"] == {"solves": 0, "replays": 0}

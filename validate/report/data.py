@@ -16,6 +16,7 @@ import math
 from pathlib import Path
 
 from assets.provenance import environment, versions_line
+from assets.tasks import TASKS
 from validate.report.scale import METRICS, resolve
 from validate.results_db import COLUMNS, ResultsDB
 
@@ -87,7 +88,18 @@ def extract(results: str | Path) -> dict:
         figures = db.rows("figures")
         rollouts = db.rows("rollouts")
         rl_evals = db.rows("rl_evals")
-        robots = _order({r["robot"] for r in solves_all}, list(envs.ENV_IDS))
+        # one section per robot and task: ``planar_hopper`` for a robot's default task,
+        # ``planar_hopper-step_up`` for another (validate study --task), so that the cells of
+        # two tasks never supersede each other
+        def group(s):
+            task = (s.get("inputs") or {}).get("task")
+            default = TASKS.get(s["robot"], {})
+            return s["robot"] if task is None or task == next(iter(default), None) else f"{s['robot']}-{task}"
+
+        groups = {}
+        for s in solves_all:
+            groups.setdefault(group(s), []).append(s)
+        robots = _order(set(groups), list(envs.ENV_IDS))
         blob = {"source": str(results), "versions_line": versions_line(), "environment": environment(),
                 "metrics": {k: {"label": v["label"], "unit": v["unit"]} for k, v in METRICS.items()},
                 "robots": [], "superseded": {"solves": 0, "replays": 0}, "artefacts": {}}
@@ -96,11 +108,12 @@ def extract(results: str | Path) -> dict:
         videos = _newest([f for f in figures if f["status"] == "ok" and f.get("kind") == "video"],
                          lambda f: f["inputs"].get("replay"))
         for robot in robots:
-            mine = [s for s in solves_all if s["robot"] == robot]
+            mine = groups[robot]
             plans = _newest(mine, lambda s: (s.get("contact"), s.get("scheme")))
             blob["superseded"]["solves"] += len(mine) - len(plans)
             solve_keys = {s["key"] for s in plans.values()}
-            reps = [r for r in replays_all if r["robot"] == robot]
+            all_keys = {s["key"] for s in mine}
+            reps = [r for r in replays_all if r.get("solve_key") in all_keys]
             current = _newest([r for r in reps if r.get("solve_key") in solve_keys],
                               lambda r: (r["solve_key"], r.get("sim_contact"), r.get("controller")))
             blob["superseded"]["replays"] += len(reps) - len(current)
