@@ -33,8 +33,7 @@ def _build(robot: str, algo: str, seed: int):
     from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
     from validate.rl.hyperparams import hyperparams
-    from validate.rl.algos import algo_class
-    from validate.rl.train import _activation, schedule
+    from validate.rl.algos import algo_class, algo_settings
     from validate.rl.wrappers import make_training_env
 
     hp, env_cfg = hyperparams(algo, robot)
@@ -48,13 +47,8 @@ def _build(robot: str, algo: str, seed: int):
                                          respawn_on_fall=env_cfg["respawn_on_fall"]),
                         n_envs=n, seed=seed, vec_env_cls=DummyVecEnv)
     venv = VecNormalize(venv, norm_obs=True, norm_reward=False, gamma=hp.get("gamma", 0.99))
-    for key in ("learning_rate", "clip_range"):
-        if key in hp:
-            hp[key] = schedule(hp[key])
-    pk = dict(hp.pop("policy_kwargs", {}))
-    if "activation_fn" in pk:
-        pk["activation_fn"] = _activation(pk["activation_fn"])
-    return algo_class(algo)("MlpPolicy", venv, seed=seed, device="cpu", verbose=0, policy_kwargs=pk, **hp)
+    kwargs, pk = algo_settings(hp)
+    return algo_class(algo)("MlpPolicy", venv, seed=seed, device="cpu", verbose=0, policy_kwargs=pk, **kwargs)
 
 
 def measure(robot: str, algo: str, steps: int, seed: int = 0) -> tuple[float, float]:

@@ -35,28 +35,9 @@ from pathlib import Path
 import numpy as np
 
 from assets.outputs import write_text
-from validate.rl.algos import algo_class
+from validate.rl.algos import algo_class, algo_settings
 from validate.rl.hyperparams import hyperparams
 from validate.rl.runs import EVALS_FILE, MODEL_FILE, RUN_FILE, VECNORM_FILE, default_run_dir, vecnormalize_path
-
-
-def _activation(name):
-    import torch.nn as nn
-
-    if not isinstance(name, str):
-        return name
-    table = {"relu": nn.ReLU, "tanh": nn.Tanh, "elu": nn.ELU, "gelu": nn.GELU}
-    if name not in table:
-        raise ValueError(f"unknown activation {name!r}; allowed: {', '.join(table)}")
-    return table[name]
-
-
-def schedule(value):
-    """``"lin_<v>"`` → SB3 schedule decaying linearly from v to 0; numbers unchanged."""
-    if isinstance(value, str) and value.startswith("lin_"):
-        v = float(value[4:])
-        return lambda progress_remaining: progress_remaining * v
-    return value
 
 
 def _command_line() -> str:
@@ -260,13 +241,7 @@ def train(robot: str, algo: str, timesteps: int | None = None, seed: int = 0,
                       respawn_on_fall=bool(env_cfg.get("respawn_on_fall", False)),
                       rest_bonus=float(env_cfg.get("rest_bonus", 0.0)),
                       goal_starts=env_cfg.get("goal_starts"), plan_starts=env_cfg.get("plan_starts"))
-    kwargs = dict(hp)
-    for key in ("learning_rate", "clip_range"):
-        if key in kwargs:
-            kwargs[key] = schedule(kwargs[key])
-    pk = dict(kwargs.pop("policy_kwargs", {}))
-    if "activation_fn" in pk:
-        pk["activation_fn"] = _activation(pk["activation_fn"])
+    kwargs, pk = algo_settings(hp)
     if init_path is None:  # bad settings are bad input: found before the run folder exists
         _check_settings(algo, lambda: make_training_env(robot, sim_contact, train=True, **wrapper_kw), pk, kwargs)
 
