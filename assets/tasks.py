@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, replace
+from functools import cached_property
 
 import numpy as np
 
@@ -134,7 +135,11 @@ class Task:
         c = 1.0
         for i in self.tilt_dofs:
             c *= math.cos(qpos[i])
-        return c < math.cos(self.max_tilt)
+        return c < self._cos_max_tilt
+
+    @cached_property
+    def _cos_max_tilt(self) -> float:
+        return math.cos(self.max_tilt)
 
     def Q(self) -> np.ndarray:
         """(nq + nv,) diagonal of the running weight Q."""

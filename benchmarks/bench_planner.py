@@ -43,7 +43,7 @@ def _solve(robot, contact="soft", scheme="hermite_simpson", warm=None, **task_kw
 def _flight_drift(traj) -> float:
     from trajopt.model import RobotModel
 
-    robot = RobotModel(traj.meta["robot"], scene=task_scene(traj.meta["robot"], traj.meta.get("task")))
+    robot = RobotModel.for_plan(traj.meta)
     touchdown = int(np.argmax(np.linalg.norm(traj.contact_force[:, :, 2], axis=1) > 1.0))
     com_x = np.array([float(robot.com(q)[0]) for q in traj.q[: max(touchdown, 1)]])
     return float(np.max(np.abs(com_x - com_x[0])))
@@ -249,9 +249,8 @@ def bench_tasks(repeats: int) -> list[dict]:
     for robot, task in HARDER_TASKS:
         walls, cpus, iters, ok = [], [], [], []
         for _ in range(repeats):
-            c0 = time.process_time()
-            res, wall, _ = _solve(robot, task=task)
-            cpus.append(time.process_time() - c0)
+            res, _, _ = _solve(robot, task=task)
+            cpus.append(res.solve_cpu_s)  # the solver's own wall and CPU time (no problem build)
             walls.append(res.solve_time_s)
             iters.append(res.iterations)
             ok.append(bool(res.success))

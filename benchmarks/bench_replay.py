@@ -35,7 +35,6 @@ import statistics
 import sys
 import time
 
-ROBOTS = ("planar_hopper", "hopper3d", "biped")
 
 
 def _plan(robot, folder):

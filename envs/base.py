@@ -111,7 +111,6 @@ class ThroughContactEnv(MujocoEnv, utils.EzPickle):
         self._goal_dofs = list(self.task.goal_dofs)
         #: (observation index, qpos index) pairs: obs[j] = goal − qpos[dof]
         self._goal_obs = [(nq + nv + k, dof) for k, dof in enumerate(self._goal_dofs)]
-        self._height_dof = self.task.height_dof
         self.min_torso_height, self.max_tilt = self.task.min_torso_height, self.task.max_tilt
         self._ushape = (self.model.nu,)
         self._urange = range(self.model.nu)

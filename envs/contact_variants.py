@@ -45,9 +45,12 @@ import mujoco
 import numpy as np
 
 from assets.mjcf_spec import DISSIPATION_SMOOTHING, custom_numeric, foot_sites, stop_joint_ids
+from assets.terrain import Terrain, planar_tangent
 
 #: The floor geom of every scene (``assets/mjcf/<robot>/scene.xml``).
 FLOOR_GEOM = "floor"
+#: the y axis, the planar tangent frame's second direction (external forces on terrain)
+_EY = np.array([0.0, 1.0, 0.0])
 
 
 def foot_site_ids(model: mujoco.MjModel) -> np.ndarray:
@@ -256,14 +259,11 @@ class _ExternalGround(ContactVariant):
         model.geom_contype[geoms] = 0
         model.geom_conaffinity[geoms] = 0
         self.radius = model.geom_size[geoms, 0].tolist()
-        self.mu = np.array([f.mu for f in foot_sites(model)])
-        self.mu_list = self.mu.tolist()
+        self.mu = [float(f.mu) for f in foot_sites(model)]
         self.body_ids = model.site_bodyid[self.site_ids].copy()
         if len(set(self.body_ids.tolist())) != len(self.body_ids):
             raise ValueError("two foot sites on one body are not supported")
         self._vel = np.zeros(6)
-        from assets.terrain import Terrain
-
         #: the scene's ground (assets.terrain): the flat floor keeps the z-is-the-gap path below
         self.terrain = Terrain.from_model(model)
         self.stance_load = float(model.body_subtreemass[0] * -model.opt.gravity[2]) / len(self.site_ids)
@@ -312,14 +312,11 @@ class _ExternalGround(ContactVariant):
         """The law of :meth:`_force` in the ground's contact frame at the foot (normal n from
         the terrain distance's gradient, planar tangent t = (n_z, 0, −n_x)), back in world
         components — the planner's frame (trajopt.contact.base)."""
-        from assets.terrain import planar_tangent
-
         n = self.terrain.normal(p)
         t = np.array(planar_tangent(n), dtype=float)
-        ey = np.array([0.0, 1.0, 0.0])
         local = self._force(i, self.terrain.distance(p) - self.radius[i],
                             [float(t @ vel), float(vel[1]), float(n @ vel)])
-        f = local[0] * t + local[1] * ey + local[2] * n
+        f = local[0] * t + local[1] * _EY + local[2] * n
         return float(f[0]), float(f[1]), float(f[2])
 
 
@@ -380,7 +377,7 @@ class SmoothContact(_ExternalGround):
         ln = _softplus_normal_force_scalar(phi, self.f0, self.kappa)
         if self.dissipation:
             ln *= dissipation_factor(vel[2], self.dissipation)
-        k, uh = -self.mu_list[i] * ln, self.upsilon_hat
+        k, uh = -self.mu[i] * ln, self.upsilon_hat
         return (k * math.tanh(vel[0] / uh), k * math.tanh(vel[1] / uh), ln)
 
     def apply(self, model, data):

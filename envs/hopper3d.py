@@ -52,4 +52,3 @@ class Hopper3DEnv(ThroughContactEnv):
     """
 
     robot = "hopper3d"
-    min_torso_height = 0.25

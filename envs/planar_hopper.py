@@ -64,4 +64,3 @@ class PlanarHopperEnv(ThroughContactEnv):
     """
 
     robot = "planar_hopper"
-    min_torso_height = 0.25

@@ -20,12 +20,15 @@ import sys
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from envs import SIM_CONTACTS as VARIANTS  # noqa: E402
+from trajopt.contact import CONTACT_MODELS as CONTACTS  # noqa: E402
+from trajopt.schemes import SCHEMES  # noqa: E402
+from validate.metrics import SUCCESS_RADIUS_M as WITHIN_M  # noqa: E402
+from validate.study import STUDY_CONTROLLERS as CONTROLLERS  # noqa: E402
+
 ROBOT_TITLES = {"planar_hopper": "Planar hopper", "hopper3d": "3D hopper", "biped": "Biped"}
-CONTACTS = ("soft", "hard_noslip", "hard_coulomb")
-SCHEMES = ("forward_euler", "backward_euler", "trapezoidal", "hermite_simpson")
-CONTROLLERS = ("open_loop", "pd", "tvlqr", "mpc")
-VARIANTS = ("mujoco", "mujoco_stiff", "mujoco_soft", "mujoco_elliptic", "smooth", "spring_damper")
-WITHIN_M = 0.05
 
 
 def _ok(rows):
@@ -160,7 +163,9 @@ def main(argv=None) -> int:
     for name, table in out.items():
         text = json.dumps(table, indent=2, ensure_ascii=False) + "\n"
         if args.write:
-            (ROOT / "docs" / "results" / name).write_text(text)
+            from assets.outputs import write_text
+
+            write_text(ROOT / "docs" / "results" / name, text)
             print(f"wrote docs/results/{name}")
         else:
             print(name, text)

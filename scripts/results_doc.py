@@ -52,11 +52,6 @@ def load_table(data: Path, name: str) -> dict:
     return table
 
 
-def table_names(data: Path = DATA) -> list[str]:
-    """The tables in the order the doc shows them."""
-    return TABLE_MARK.findall((data / TEMPLATE).read_text())
-
-
 def render_table(name: str, table: dict) -> str:
     s = table["source"]
     lines = [f"**{table['title']}** (`docs/results/{name}.json`)", "",

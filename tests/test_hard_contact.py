@@ -45,14 +45,13 @@ def test_hard_plan_is_physical_between_its_nodes(hard_plan):
     in the air, the CoM in flight moved by gravity alone, no penetration beyond 1 cm. Before the
     stance ties the Coulomb plan moved its CoM 13.7 mm in 34 ms by a midpoint impulse while
     both nodes were in the air (measured 860 N on an off-ground foot, 1.06 m/s unexplained Δv)."""
-    from trajopt.audit import THRESHOLDS, audit
+    from trajopt.audit import audit
 
     contact, result = hard_plan
     traj = result.trajectory
     robot = RobotModel("planar_hopper")
     report = audit(traj, robot=robot)
     assert report["passed"], (report["failed_checks"], {k: v["value"] for k, v in report["checks"].items()})
-    assert report["off_ground_force_N"] <= THRESHOLDS["off_ground_force_per_weight"] * robot.weight
     assert len(report["flight_phases"]) >= 2  # the hop's flights: before the first touch-down and after
     # a force at a midpoint only where the foot is on the ground at both of its interval's nodes
     gaps = np.array([robot.foot_heights(q)[0] for q in traj.q])

@@ -147,8 +147,9 @@ def test_step_up_hops_over_the_edge_and_ends_at_rest_on_top(step_plans, contact)
 @pytest.mark.slow
 def test_mpc_lands_the_step_up_plan_on_the_step_in_mujoco(step_plans):
     """Replayed in MuJoCo (its own box contact), the hard_noslip step-up plan tracked by MPC ends
-    on the step within 5 cm of the goal without falling (measured 3–11 mm under all six
-    variants), where open loop leaves the plan by 0.25 m (0.72 m off at the end). At rest at
+    on the step within 5 cm of the goal without falling (measured 2026-12-17 by replaying such a
+    plan: 3–11 mm under all six variants; the study's table ``harder_tasks``: 6/6 within 5 cm),
+    where open loop leaves the plan by 0.25 m (0.72 m off at the end). At rest at
     t_f (the success bar) it was in 1 of 6 variants: MPC keeps hopping in place, as on the 3D
     hopper (the MPC issue)."""
     from validate.replay import replay
@@ -164,8 +165,9 @@ def test_mpc_lands_the_step_up_plan_on_the_step_in_mujoco(step_plans):
 def test_hop_around_passes_its_waypoint_and_returns():
     """``hop_around``: the 3D hopper is held to pass within the goal tolerance of (1, 0) at the
     node nearest t = 1.5 s (a hard constraint of the transcription) and to end at rest at
-    (0, 0.5). Measured: 36 s (soft Hermite-Simpson, 75 nodes, under load), through
-    (0.95, 0.05) — on the tolerance box's corner."""
+    (0, 0.5). Measured 2026-12-17 (soft Hermite-Simpson, 75 nodes): 30 s idle
+    (``bench_planner tasks``), 36–44 s under load; the plan passed through (0.95, 0.05), on
+    the tolerance box's corner."""
     import gymnasium
 
     import envs  # noqa: F401

@@ -272,7 +272,7 @@ def test_table_filter_and_sort(study, page):
     assert values == sorted(values)
     pg.click('#cells-table th[data-sort="final_goal_error_m"]')
     assert _visible_rows(pg) == [r["key"] for r in want[::-1]]
-    # time to divergence: runs that never diverged (no value) stay last in both directions
+    # time to divergence: runs that never diverged (no value) sort last (ascending order)
     pg.click('#cells-table th[data-sort="time_to_divergence_s"]')
     ttd = _column(pg, "time_to_divergence_s")
     n_none = sum(1 for r in replays if r["time_to_divergence_s"] is None)

@@ -406,7 +406,8 @@ def test_compare_reuses_its_planner_rollouts_from_the_database_until_the_plan_ch
     path2 = shifted.save(tmp_path / "plan.npz")
     fresh = C.planner_row_from_plan("planar_hopper", "soft/x", path2, ["mujoco"], 1.0, "open_loop", db)
     assert fresh["goal_error_mujoco_m"] != 123.0 and len(db.rows("rollouts")) == 2
+    files = sorted(tmp_path.rglob("*"))
     uncached = C.planner_row_from_plan("planar_hopper", "soft/x", path2, ["mujoco"], 1.0, "open_loop", None)
     assert uncached["goal_error_mujoco_m"] == fresh["goal_error_mujoco_m"]
-    assert len(db.rows("rollouts")) == 2  # nothing stored without a database
+    assert len(db.rows("rollouts")) == 2 and sorted(tmp_path.rglob("*")) == files  # nothing stored without a database
     db.close()

@@ -17,7 +17,6 @@ def test_softplus_is_the_report_law_and_finite_when_stiff():
     soft = get_contact_model("soft", RobotModel("planar_hopper"))
     gap = ca.SX.sym("gap")
     f = ca.Function("f", [gap], [soft.normal_force(gap)])
-    df = ca.Function("df", [gap], [ca.jacobian(soft.normal_force(gap), gap)])
     for phi in np.linspace(-0.05, 0.05, 101):
         exact = soft.f0 * math.log2(1 + 2 ** (-soft.kappa * phi / soft.f0))
         assert float(f(phi)) == pytest.approx(exact, rel=1e-12, abs=1e-12)

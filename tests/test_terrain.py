@@ -21,12 +21,6 @@ def step_model():
     return mujoco.MjModel.from_xml_path(str(assets.mjcf_path("planar_hopper", STEP)))
 
 
-def _mujoco_distance(m, d, foot, geoms):
-    """MuJoCo's own signed distance foot sphere – nearest terrain geom (negative: penetration)."""
-    fromto = np.zeros(6)
-    return min(mujoco.mj_geomDistance(m, d, foot, g, 1.0, fromto) for g in geoms)
-
-
 def test_terrain_distance_equals_mujocos_geom_distance(step_model):
     """The twin test: at 2000 random foot-sphere positions around the step (in the air, on and
     inside the ground, at its edges) the terrain's smooth distance minus the radius equals
@@ -44,22 +38,20 @@ def test_terrain_distance_equals_mujocos_geom_distance(step_model):
     rng = np.random.default_rng(7)
     ln2 = SMOOTHING_M * np.log(2)
     clear = corner = 0
+    mujoco.mj_kinematics(m, d)  # the floor's and the box's global poses (static)
+    fromto = np.zeros(6)
     for _ in range(2000):
         p = np.array([rng.uniform(0.3, 1.9), 0.0, rng.uniform(-0.01, 0.25)])
         if rng.random() < 0.3:  # near the step's edges
             p[0] = rng.choice([0.6, 1.6]) + rng.uniform(-0.03, 0.03)
             p[2] = rng.uniform(0.0, 0.15)
-        d.geom_xpos[foot] = p  # mj_geomDistance reads the geoms' global poses
-        d.geom_xmat[foot] = np.eye(3).ravel()
-        mujoco.mj_kinematics(m, d)  # static geoms' poses
-        d.geom_xpos[foot] = p
+        d.geom_xpos[foot] = p  # mj_geomDistance reads the geoms' global poses: the foot placed at p
         d.geom_xmat[foot] = np.eye(3).ravel()
         ours = terrain.distance(p) - r
-        fromto = np.zeros(6)
         d_floor = mujoco.mj_geomDistance(m, d, foot, floor, 1.0, fromto)
         d_box = mujoco.mj_geomDistance(m, d, foot, box, 1.0, fromto)
         theirs = min(d_floor, d_box)
-        if min(d_floor, d_box) < -1e-6 and max(d_floor, d_box) < 0.5 * SMOOTHING_M:
+        if theirs < -1e-6 and max(d_floor, d_box) < 0.5 * SMOOTHING_M:
             continue  # inside both (below the floor under the box): no single distance to compare
         if abs(d_floor - d_box) > 10 * SMOOTHING_M:  # the union's error ρ·e^(−10) ≈ 2e-7 m
             assert ours == pytest.approx(theirs, abs=1e-6), (p, ours, d_floor, d_box)

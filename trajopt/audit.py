@@ -28,7 +28,6 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
-from assets.tasks import task_scene
 
 #: the limits of the audit, one place (SI units)
 THRESHOLDS = {
@@ -112,7 +111,7 @@ def audit(plan, robot=None, per_interval: int = SAMPLES_PER_INTERVAL) -> dict:
     """
     from trajopt.model import RobotModel
 
-    robot = robot or RobotModel(plan.meta["robot"], scene=task_scene(plan.meta["robot"], plan.meta.get("task")))
+    robot = robot or RobotModel.for_plan(plan.meta)
     W = robot.weight
     mass = float(np.sum(robot.mj.body_mass[1:]))
     gravity = np.asarray(robot.mj.opt.gravity, dtype=float)
@@ -223,7 +222,7 @@ def first_flight_drift(plan, robot=None, force_threshold_N: float = 1.0,
     transcription's own motion breaks momentum conservation in the air."""
     from trajopt.model import RobotModel
 
-    robot = robot or RobotModel(plan.meta["robot"], scene=task_scene(plan.meta["robot"], plan.meta.get("task")))
+    robot = robot or RobotModel.for_plan(plan.meta)
     kin = _Kinematics(robot)
     soft = _soft_model(plan, robot) if plan.meta.get("contact") == "soft" else None
     t = fine_times(plan.t, per_interval)

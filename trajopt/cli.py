@@ -124,9 +124,11 @@ def cmd_solve(args) -> int:
     from assets.tasks import get_task
     from trajopt.problem import Problem
     from trajopt.schemes import get_scheme
-    from trajopt.solve import solve
+    from trajopt.solve import STIFFNESS_SCHEDULE, solve
     from trajopt.trajectory import Trajectory
 
+    if args.stiffen and args.contact != "soft":  # usage checks first: nothing built or printed yet
+        raise UsageError(f"--stiffen is for the soft contact model, not {args.contact}")
     task = get_task(args.robot, args.task)
     goal = _goal_from_args(args, task)
     out = output_file("--out", ".npz")(args.out or Path("plans") / f"{args.robot}_{args.contact}_{args.scheme}.npz")
@@ -143,9 +145,6 @@ def cmd_solve(args) -> int:
     if verbose:
         print(f"solving {args.robot}/{task.name}: contact={args.contact} scheme={args.scheme} "
               f"solver={args.solver} N={nodes} T={problem.duration:g}s goal={problem.meta['goal']}", flush=True)
-    from trajopt.solve import STIFFNESS_SCHEDULE
-    if args.stiffen and args.contact != "soft":
-        raise UsageError(f"--stiffen is for the soft contact model, not {args.contact}")
     result = solve(problem, scheme=args.scheme, solver=args.solver, warm_start=warm, verbose=verbose,
                    complementarity=args.complementarity, max_iter=args.max_iter,
                    stiffness_schedule=STIFFNESS_SCHEDULE if args.stiffen else None)

@@ -124,6 +124,13 @@ class RobotModel:
             self.soft_params["dissipation"] = float(damping[0])
         self.rebuild()
 
+    @classmethod
+    def for_plan(cls, meta: dict) -> "RobotModel":
+        """The model a plan was made for: its robot in its task's scene (plan ``meta``)."""
+        from assets.tasks import task_scene
+
+        return cls(meta["robot"], scene=task_scene(meta["robot"], meta.get("task")))
+
     @cached_property
     def mjcf_sha256(self) -> str | None:
         """sha256 of the robot's MJCF files (``assets.mjcf_sha256``); None for a foreign MJCF."""

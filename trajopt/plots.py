@@ -8,7 +8,6 @@ from pathlib import Path
 import numpy as np
 
 from assets.outputs import write_bytes
-from assets.tasks import task_scene
 from trajopt.trajectory import Trajectory
 
 
@@ -16,7 +15,7 @@ def plan_kinematics(traj: Trajectory):
     """(com (N, 3), feet (N, nc, 3)) of a plan from the robot's CasADi model, m."""
     from trajopt.model import RobotModel
 
-    robot = RobotModel(traj.meta["robot"], scene=task_scene(traj.meta["robot"], traj.meta.get("task")))
+    robot = RobotModel.for_plan(traj.meta)
     com = np.array([np.asarray(robot.com(q)).ravel() for q in traj.q])
     feet = np.array([np.asarray(robot.site_pos(q)).reshape(-1, 3) for q in traj.q])
     return com, feet

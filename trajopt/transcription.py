@@ -119,7 +119,7 @@ class Transcription:
     def _point_function(self) -> ca.Function:
         """(q, v, a, u, z, pc) ↦ (dynamics residual, forces, inequalities, products, f_ext);
         pc are the contact model's NLP parameters (soft: f0 in N, κ in N/m; else none)."""
-        p, r, c = self.problem, self.problem.robot, self.problem.contact
+        r, c = self.problem.robot, self.problem.contact
         q, v, a = ca.SX.sym("q", r.nq), ca.SX.sym("v", r.nv), ca.SX.sym("a", r.nv)
         u, z = ca.SX.sym("u", r.nu), ca.SX.sym("z", c.n_vars)
         stiffness = getattr(c, "stiffness_parameters", None) if self.contact_parameters else None
@@ -151,8 +151,7 @@ class Transcription:
         """(q_k, q_k+1, z_c) ↦ (2 nc,) products Φ(q_k) λ_n,c / W and Φ(q_k+1) λ_n,c / W, m."""
         r, c = self.problem.robot, self.problem.contact
         q0, q1, z = ca.SX.sym("q0", r.nq), ca.SX.sym("q1", r.nq), ca.SX.sym("z", c.n_vars)
-        g0, _ = c.gap_and_velocity(q0, ca.SX.zeros(r.nv))
-        g1, _ = c.gap_and_velocity(q1, ca.SX.zeros(r.nv))
+        g0, g1 = c.gaps(q0), c.gaps(q1)
         prods = []
         for i in range(r.nc):
             ln = c.normal_and_tangential(z, i)[0]

@@ -183,7 +183,7 @@ def rollout_metrics(sim_traj, robot: str, goal=None, plan=None,
     out: dict = {}
     out["final_goal_error_m"] = float(np.linalg.norm(q[-1, list(task.goal_dofs)] - goal))
     base_speed = float(np.linalg.norm(v[-1, kin.base_dofs]))
-    standing = (not stopped) and not fallen(robot, q[-1]) and bool(np.any(contact[-1])) \
+    standing = (not stopped) and not task.fallen(q[-1]) and bool(np.any(contact[-1])) \
         and base_speed <= STANDING_SPEED
     out["success"] = bool(out["final_goal_error_m"] <= task.goal_tolerance and standing)
     out["standing"] = standing

@@ -152,12 +152,13 @@ def replay(plan: Trajectory, controller: str = "open_loop", sim_contact: str = "
         rules = StopRules(fall="stop", base_error_m=divergence_threshold_m if stop_on_divergence else None)
     warnings0 = env.mujoco_warnings()
     run = simulate(env, ctrl, n, rules, reference_base=X_ref[:, base], base_dofs=base, t0=float(t[0]))
+    described = ctrl.describe()  # once: MPC's timing percentiles are computed in it
     stop_meta = run.stop_meta(float(t[0]), dt)
     stop_meta.pop("fell_at_s")
     sim = run.recorder.trajectory(controller=controller, plan_contact=plan.meta.get("contact"),
                                   plan_scheme=plan.meta.get("scheme"),
                                   mujoco_warnings=env.mujoco_warnings() - warnings0,
-                                  controller_info=ctrl.describe(), **stop_meta)
+                                  controller_info=described, **stop_meta)
     sim_s = run.wall_s
     met = M.rollout_metrics(sim, robot, goal, plan, divergence_threshold_m=divergence_threshold_m)
     out = {"plan": plan_name, "controller": controller, "sim_contact": sim_contact}
@@ -168,9 +169,8 @@ def replay(plan: Trajectory, controller: str = "open_loop", sim_contact: str = "
                 "prepare_time_s": prepare_s, "real_time_factor": (sim.duration / sim_s) if sim_s > 0 else None,
                 "stop_rule": "base_error" if rules.base_error_m is not None else "fall",
                 "environment": environment()})
-    info = ctrl.describe()
-    out.update({k: info.get(k) for k in TIMING_KEYS})
-    return ReplayResult(sim_trajectory=sim, metrics=out, info={"controller": ctrl.describe()})
+    out.update({k: described.get(k) for k in TIMING_KEYS})
+    return ReplayResult(sim_trajectory=sim, metrics=out, info={"controller": described})
 
 
 def interval_defects(plan: Trajectory, sim_contact: str = "mujoco", env=None) -> dict:

@@ -136,7 +136,7 @@ def simulate(env, agent, steps: int, rules: StopRules = StopRules(), reference_b
             if not np.all(np.isfinite(u)):
                 reason, stop_k = "nan", k
                 break
-        (obs, reward, _, _, _), reason = checked_step(env, u, warnings0)
+        (obs, reward, _, _, info), reason = checked_step(env, u, warnings0)
         if reason is not None:  # that step's state is invalid: not kept
             stop_k = k + 1
             break
@@ -146,7 +146,7 @@ def simulate(env, agent, steps: int, rules: StopRules = StopRules(), reference_b
         if rec is not None:
             rec.step(u)
         done = k + 1
-        if rules.fall != "ignore" and fell is None and env.fallen():
+        if rules.fall != "ignore" and fell is None and info["fallen"]:  # env.step's Task.fallen
             fell = done
             if rules.fall == "stop":
                 reason, stop_k = "fallen", done

@@ -129,7 +129,7 @@ class ILQR(Controller):
         if X is None:
             raise RuntimeError("ilqr: neither the TVLQR nor the open-loop run of the plan could be simulated")
         J0 = problem.cost(X, U)
-        G0 = -K0 if X is not None else np.zeros_like(K0)
+        G0 = -K0
         log = (lambda msg: print(msg, flush=True)) if self.verbose else None
         X, U, J, its, reason, history, stages = self._staged(dyn, problem, X, U, J0, G0, T, log)
         if renv is not env:

@@ -50,8 +50,8 @@ Settings. Every constant is in one :class:`MPCSettings`; ``preset`` picks a name
 Tried and left off by default (single runs on the planar hopper during development, on a
 loaded machine; not in docs/results): re-planning every 10 steps (half the solves; ``mujoco_elliptic`` then falls), a looser
 ``relinearize_tol`` of 0.5 (a third of the solves found no decrease), a "rest" phase that
-tightens the velocity (and position) tolerances over the plan's last ``rest_s`` seconds
-(``rest_velocity_scale`` 0.2 lowered the final base speed but the hopper kept hopping in place;
+tightened the velocity (and position) tolerances over the plan's last seconds (the options
+were removed since; a velocity scale of 0.2 lowered the final base speed but the hopper kept hopping in place;
 with positions too it hopped higher).
 
 Real time. ``budget_s`` gives every re-plan after the first a wall-clock budget (anytime iLQR:
@@ -79,10 +79,9 @@ from validate.controllers.base import Controller
 from validate.controllers.dynamics import DirectDynamics, EnvDynamics
 from validate.controllers.gain_cache import GAINS, plan_fingerprint
 from validate.controllers.ilqr_solver import MPC_LEGACY_SETTINGS, MPC_SETTINGS, ILQRProblem, ILQRSettings, solve
-from validate.controllers.lqr import linearize_along, riccati
-from validate.controllers.tracking import TrackingCost, weight_matrices
-from validate.controllers.tvlqr import check_lqr_options
-from validate.sim import FD_EPS, Linearizer
+from validate.controllers.tracking import weight_matrices
+from validate.controllers.tvlqr import check_lqr_options, tvlqr_gains
+from validate.sim import FD_EPS
 
 
 DYNAMICS = ("env", "direct")
@@ -132,12 +131,6 @@ class MPCSettings:
     #: set, and a solve that overruns it is applied late, from the step at which it would have
     #: finished in real time (the previous solution goes on meanwhile)
     realtime: bool = False
-    #: coming to rest: over the plan's last ``rest_s`` seconds and beyond t_f the velocity
-    #: tolerances (``base_vel``, ``joint_vel``) are multiplied by ``rest_velocity_scale`` (a
-    #: stiffer pull to the plan's final, resting state; 0 s: off)
-    rest_s: float = 0.0
-    rest_velocity_scale: float = 1.0
-    rest_position_scale: float = 1.0
     #: ``direct``: when the measured state is within ``prediction_tol`` tracking tolerances of
     #: the previous solution's prediction (same simulator: it is, up to the contact solver's
     #: warm start), that prediction is the new nominal and only the new tail is simulated
@@ -159,9 +152,6 @@ class MPCSettings:
             raise ValueError(f"mpc dynamics must be one of {', '.join(DYNAMICS)}, got {self.dynamics!r}")
         if self.relinearize_tol is not None and not (self.relinearize_tol >= 0):
             raise ValueError(f"mpc relinearize_tol must be non-negative or None, got {self.relinearize_tol!r}")
-        if not (self.rest_s >= 0) or not (self.rest_velocity_scale > 0):
-            raise ValueError(f"mpc rest_s must be >= 0 and rest_velocity_scale > 0, got {self.rest_s!r}, "
-                             f"{self.rest_velocity_scale!r}")
         if self.budget_s is not None and not (self.budget_s > 0):
             raise ValueError(f"mpc budget_s must be a positive number of seconds or None, got {self.budget_s!r}")
 
@@ -221,26 +211,16 @@ class MPC(Controller):
         Xp = np.vstack((X_ref, np.repeat(xT[None], Hf + 1, axis=0)))
         Up = np.vstack((U_ref, np.repeat(U_ref[-1:], Hf, axis=0)))
         Qk, self.R, Qf = self.cost.matrices(env.model, Xp, dt)
-        if s.rest_s > 0 and (s.rest_velocity_scale != 1.0 or s.rest_position_scale != 1.0):
-            w = self.cost.weights
-            rest = TrackingCost({**w, "base_vel": w["base_vel"] * s.rest_velocity_scale,
-                                 "joint_vel": w["joint_vel"] * s.rest_velocity_scale,
-                                 "base_pos": w["base_pos"] * s.rest_position_scale,
-                                 "base_angle": w["base_angle"] * s.rest_position_scale,
-                                 "joint_pos": w["joint_pos"] * s.rest_position_scale}, s.track)
-            Qr, _, Qf = rest.matrices(env.model, Xp, dt)
-            k_rest = max(0, T - int(round(s.rest_s / dt)))
-            Qk[k_rest:] = Qr[k_rest:]
         # TVLQR along the plan: gains for warm-start tails, cost-to-go P for the terminal cost
-        key = ("mpc-tvlqr", plan_fingerprint(plan), env.robot, env.sim_contact, float(dt), T, float(t[0]), Hf,
-               s.every, s.eps, s.rest_s, s.rest_velocity_scale, s.rest_position_scale) + self.cost.key()
+        # (cached before the padding below, so the horizon is not part of the key)
+        key = ("mpc-tvlqr", plan_fingerprint(plan), env.robot, env.sim_contact, float(dt), T, float(t[0]),
+               s.every, s.eps) + self.cost.key()
         hit = GAINS.get(key)
         if hit is not None:
             K, P = hit["K"], hit["P"]
             self.cached = True
         else:
-            A, B = linearize_along(Linearizer(env, eps=s.eps), X_ref, U_ref, s.every)
-            K, P = riccati(A, B, Qk[:T], self.R, Qf)
+            K, P = tvlqr_gains(env, X_ref, U_ref, self.cost, s.every, s.eps, Qk=Qk[:T], Qf=Qf)
             GAINS.put(key, {"K": K, "P": P})
             self.cached = False
         K = np.concatenate((K, np.repeat(K[-1:], Hf, axis=0)))

@@ -63,16 +63,14 @@ class TVLQR(Controller):
 
     def __init__(self, every: int = 1, eps: float = FD_EPS, track: str = "com", **weights):
         self.cost = check_lqr_options(self.name, every, eps, track, weights)
-        self.track = track
         self.every = int(every)
         self.eps = float(eps)
-        self.weights = self.cost.weights
         self.linearization_time_s = 0.0
         self.cached = False
 
     def cache_key(self, plan, env, t) -> tuple:
         return (plan_fingerprint(plan), env.robot, env.sim_contact, float(env.dt), len(t),
-                float(t[0]), self.every, self.eps, self.track, tuple(sorted(self.weights.items())))
+                float(t[0]), self.every, self.eps) + self.cost.key()
 
     def prepare(self, plan, env, t, X_ref, U_ref):
         super().prepare(plan, env, t, X_ref, U_ref)
@@ -95,7 +93,7 @@ class TVLQR(Controller):
         return self.U_ref[k] - self.K[k] @ (x - self.X_ref[k])
 
     def describe(self):
-        return {"every": self.every, "eps": self.eps, "track": self.track, "weights": self.weights,
+        return {"every": self.every, "eps": self.eps, "track": self.cost.track, "weights": self.cost.weights,
                 "linearization_time_s": self.linearization_time_s, "cached": self.cached}
 
 
