@@ -186,15 +186,17 @@ def bench_scaling() -> list[dict]:
     return rows
 
 
-#: the planner's settings before 2026-12 (``baseline``): hard contacts free at every point
-#: (the default soft solve is unchanged: its rows measure the run's noise)
-OLD_SETTINGS = {"contact_ties": "free"}
+#: the planner as issue 16 found it (``baseline``): a hard-contact solve starts from the task's
+#: guess, not from the soft plan (the default soft solve is unchanged: its rows measure the
+#: run's noise)
+OLD_SETTINGS = {"soft_start": False}
 
 
-def bench_baseline(repeats: int, robots) -> list[dict]:
-    """Hermite-Simpson at the task's default N per robot × contact model, the current settings
-    and the old ones (``OLD_SETTINGS``) in the same run, alternating, median of ``repeats``; hard
-    cells warm-started from the soft plan of the same settings. Also the plan's audit verdict."""
+def bench_baseline(repeats: int, robots, contacts=None) -> list[dict]:
+    """Hermite-Simpson at the task's default N per robot × contact model, solved from nothing
+    (as ``python -m trajopt solve`` does), with the current settings and the old ones
+    (``OLD_SETTINGS``) in the same run, alternating, median of ``repeats``. A hard solve's time
+    includes its soft start. Also the plan's audit verdict and deepest penetration."""
     from trajopt.audit import audit
     from trajopt.contact import CONTACT_MODELS
     from trajopt.problem import Problem
@@ -202,25 +204,25 @@ def bench_baseline(repeats: int, robots) -> list[dict]:
 
     rows = []
     for robot in robots:
-        soft = {}
-        for contact in CONTACT_MODELS:
+        for contact in contacts or CONTACT_MODELS:
             runs = {"new": [], "old": []}
             for _ in range(repeats):
                 for which, settings in (("new", {}), ("old", OLD_SETTINGS)):
                     t0, c0 = time.perf_counter(), time.process_time()
                     r = solve(Problem.for_task(robot, contact=contact), scheme="hermite_simpson",
-                              warm_start=soft.get(which) if contact != "soft" else None, max_wall_time=600, **settings)
+                              max_wall_time=600, **settings)
                     runs[which].append((r, time.perf_counter() - t0, time.process_time() - c0))
             row = {"robot": robot, "contact": contact, "repeats": repeats}
             for which, rs in runs.items():
-                if contact == "soft" and rs[0][0].success:
-                    soft[which] = rs[0][0].trajectory
                 traj = rs[0][0].trajectory
+                verdict = audit(traj) if traj is not None else None
                 row[which] = {"success": f"{sum(r.success for r, _, _ in rs)}/{repeats}",
                               "wall_s": statistics.median(w for _, w, _ in rs),
                               "cpu_s": statistics.median(c for _, _, c in rs),
                               "iterations": statistics.median(r.iterations for r, _, _ in rs),
-                              "audit_passed": audit(traj)["passed"] if traj is not None else None}
+                              "cost": rs[0][0].cost,
+                              "audit_passed": verdict["passed"] if verdict else None,
+                              "max_penetration_m": verdict["max_penetration_m"] if verdict else None}
             row["wall_ratio_new_over_old"] = row["new"]["wall_s"] / row["old"]["wall_s"]
             row["cpu_ratio_new_over_old"] = row["new"]["cpu_s"] / row["old"]["cpu_s"]
             rows.append(row)
@@ -273,6 +275,7 @@ def main(argv=None) -> int:
     parser.add_argument("--workers", type=int, default=None, help="random tasks: CPUs of the local Ray")
     parser.add_argument("--address", default=None, help="random tasks: join a Ray cluster")
     parser.add_argument("--robots", nargs="+", default=list(assets.ROBOTS))
+    parser.add_argument("--contacts", nargs="+", default=None, help="baseline: these contact models only")
     parser.add_argument("--json", default=None, help="also write the figures to this JSON file")
     args = parser.parse_args(argv)
     out = {"machine": machine()}
@@ -285,7 +288,7 @@ def main(argv=None) -> int:
     if args.what in ("mx", "all"):
         out["mx_vs_sx"] = bench_mx_vs_sx(max(1, min(args.repeats, 3)))
     if args.what in ("baseline", "all"):
-        out["baseline"] = bench_baseline(args.repeats, args.robots)
+        out["baseline"] = bench_baseline(args.repeats, args.robots, args.contacts)
     if args.what in ("tasks", "all"):
         out["tasks"] = bench_tasks(max(1, min(args.repeats, 3)))
     if args.what in ("scaling", "all"):

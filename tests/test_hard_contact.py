@@ -93,6 +93,22 @@ def test_first_flight_drift_per_contact_model_and_scheme():
             assert drift <= 1e-3, (contact, drift)
 
 
+def test_a_cold_hard_solve_starts_from_the_soft_plan(hard_plan):
+    """Without a warm start, a hard-contact solve first solves the soft model (solve's
+    soft_start): the same plan, to the bit, as solving soft and warm-starting by hand, with the
+    soft stage's iterations and time counted in the result and named in the plan's meta."""
+    contact, by_hand = hard_plan
+    result = solve(Problem.for_task("planar_hopper", contact=contact), scheme="hermite_simpson")
+    assert result.success, result.status
+    assert result.stages[0]["contact"] == "soft" and result.stages[0]["used"]
+    assert result.iterations == sum(st["iterations"] for st in result.stages)
+    assert result.iterations > by_hand.iterations
+    start = result.trajectory.meta["soft_start"]
+    assert start["used"] and start["iterations"] == result.stages[0]["iterations"]
+    np.testing.assert_array_equal(result.trajectory.q, by_hand.trajectory.q)
+    np.testing.assert_array_equal(result.trajectory.contact_force, by_hand.trajectory.contact_force)
+
+
 def test_backward_euler_hard_contact_lands_inelastically():
     """Report, "Approximation of inelastic collisions": with backward Euler the foot's normal
     velocity jumps to ~0 in the step after it reaches the ground (no bounce, no penetration).

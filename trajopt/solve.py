@@ -11,6 +11,7 @@ warm-started from the previous one, primal and dual), ending at ``eps_final``.
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import signal
 import threading
 import time
@@ -20,6 +21,7 @@ import casadi as ca
 import numpy as np
 
 from assets.provenance import environment
+from trajopt.contact import get_contact_model
 from trajopt.problem import Problem
 from trajopt.schemes import get_scheme
 from trajopt.trajectory import Trajectory, TrajectoryError
@@ -29,10 +31,16 @@ SOLVERS = ("ipopt", "sqp", "fatrop")
 #: fatrop is refused with a reason: measured with CasADi 3.8.2, its structure detection
 #: ('auto', with the 'equality' option) rejects our stage layout ("specified structure of A does
 #: not correspond to what the interface can handle")
-#: complementarity relaxation schedule (scaled units, see trajopt.contact.base). Measured on
-#: the planar hop warm-started from the soft plan (CPU s, noslip / Coulomb): 5 stages
-#: 1e-2…1e-6 12.3 / 7.7; (1e-2, 1e-4, 1e-6) 10.9 / 5.1; (1e-3, 1e-6) 13.7 / 10.6.
-EPS_SCHEDULE = (1e-2, 1e-4, 1e-6)
+#: complementarity relaxation schedule (scaled units, see trajopt.contact.base): the stages
+#: before ``eps_final`` (1e-6). Measured from the soft plan (2026-12-18, HS, wall s, iterations),
+#: 1e-2 → 1e-4 → 1e-6 against 1e-4 → 1e-6: planar noslip 3.5 (285) / 2.1 (173), planar
+#: Coulomb 8.5 (572) / 6.6 (472), biped noslip 58 (1300) / 45 (923), biped Coulomb 61 (873) /
+#: 27 (747), 3D noslip 304 (2081, cost 27.8) / 136 (1340, cost 15.1). The shorter schedules
+#: land in other local optima, and on the planar hop those fail the audit's flight-momentum
+#: check (unexplained Δv in the first flight, m/s, noslip / Coulomb): 1e-4 → 1e-6 0.014 / 0.010,
+#: 1e-3 → 1e-6 0.0008 / 0.015, straight to 1e-6 0.017 / 0.021 (and Coulomb 32 s), against
+#: 0.003 / 0.0009 with three stages — so the three stages stay the default.
+EPS_SCHEDULE = (1e-2, 1e-4)
 #: soft contact: stiffness continuation (``solve(stiffness_schedule=STIFFNESS_SCHEDULE)``,
 #: ``solve --stiffen``; off by default), stages of (f0, κ) as multiples of the MJCF's constants
 #: (``soft_contact``: f0 = 50 N, κ = 1e4 N/m, chosen so that IPOPT converges from the guess),
@@ -144,13 +152,14 @@ def solve(problem: Problem, scheme: str = "hermite_simpson", solver: str = "ipop
           complementarity: str = "relaxed", eps_final: float = 1e-6, max_iter: int = 3000,
           max_wall_time: float | None = None, symbolic: str = "SX",
           contact_ties: str = "stance", midpoint_rate: bool = False,
-          stiffness_schedule=None) -> SolveResult:
+          stiffness_schedule=None, soft_start: bool = True, eps_schedule=None) -> SolveResult:
     """Transcribe ``problem`` with ``scheme`` and solve it.
 
     Args:
         warm_start: a Trajectory to start from (resampled onto this problem's nodes).
         complementarity: ``relaxed`` (ε homotopy) or ``penalty`` (elastic mode).
         eps_final: last ε of the homotopy (hard contacts), scaled units (m, m/s).
+        eps_schedule: the ε stages before ``eps_final`` (default ``EPS_SCHEDULE``).
         max_wall_time: IPOPT's wall-clock limit per stage, s (a stopped solve is a failure).
         symbolic: ``SX`` (default) or ``MX`` without expansion (the textbook baseline that
             ``benchmarks/bench_planner.py mx`` compares against).
@@ -160,6 +169,9 @@ def solve(problem: Problem, scheme: str = "hermite_simpson", solver: str = "ipop
             control; False (default) keeps the node-only rate term (see Transcription._rate_cost).
         stiffness_schedule: soft contact only — stages of (f0, κ) multipliers of the MJCF's
             constants (``STIFFNESS_SCHEDULE``); ``((1, 1),)`` solves the MJCF's model alone.
+        soft_start: hard contacts without ``warm_start`` — first solve the same problem with the
+            soft contact model and start the ε homotopy from that plan; its
+            iterations and time count in the result (stage ``contact: soft``).
     """
     sch = get_scheme(scheme)
     if solver not in SOLVERS:
@@ -168,6 +180,15 @@ def solve(problem: Problem, scheme: str = "hermite_simpson", solver: str = "ipop
         raise ValueError("fatrop does not apply here: its structure detection needs x_{k+1} = F(x_k, u_k) "
                          "stages, and this transcription (accelerations and midpoints as variables, implicit "
                          "dynamics) has none; use --solver ipopt or sqp")
+    pre = None
+    if soft_start and warm_start is None and problem.contact.name.startswith("hard"):
+        soft = dataclasses.replace(problem, contact=get_contact_model("soft", problem.robot))
+        pre = solve(soft, scheme=scheme, solver=solver, verbose=verbose, max_iter=max_iter,
+                    max_wall_time=max_wall_time, symbolic=symbolic, midpoint_rate=midpoint_rate)
+        if verbose:
+            print(f"  soft start: {pre.status} after {pre.iterations} iterations", flush=True)
+        if pre.converged and pre.trajectory is not None:
+            warm_start = pre.trajectory
     t_build = time.perf_counter()
     tr = Transcription(problem, sch, complementarity=complementarity, symbolic=symbolic,
                        contact_ties=contact_ties, midpoint_rate=midpoint_rate,
@@ -180,7 +201,8 @@ def solve(problem: Problem, scheme: str = "hermite_simpson", solver: str = "ipop
 
     w0 = tr.initial_guess(warm_start)
     needs_homotopy = tr.n_products > 0 and complementarity == "relaxed"
-    eps_list = [e for e in EPS_SCHEDULE if e > eps_final] + [eps_final] if needs_homotopy else [0.0]
+    before = EPS_SCHEDULE if eps_schedule is None else eps_schedule
+    eps_list = [e for e in before if e > eps_final] + [eps_final] if needs_homotopy else [0.0]
     pc0 = tr.contact_parameters_default()
     if pc0.size and stiffness_schedule:  # (ε, contact parameters) per stage
         schedule = [(eps_list[-1], pc0 * np.asarray(m, dtype=float)) for m in stiffness_schedule]
@@ -218,6 +240,12 @@ def solve(problem: Problem, scheme: str = "hermite_simpson", solver: str = "ipop
             break
     solve_s = time.perf_counter() - t0
     solve_cpu_s = time.process_time() - cpu0  # this process's CPU time: the cost on an idle machine
+    if pre is not None:  # the soft start is part of this solve: its time, iterations and stage
+        solve_s += pre.solve_time_s
+        solve_cpu_s += pre.solve_cpu_s
+        iterations += pre.iterations
+        stages.insert(0, {"contact": "soft", "eps": None, "status": pre.status, "iterations": pre.iterations,
+                          "success": pre.converged, "used": warm_start is pre.trajectory})
     converged = bool(stages[-1]["success"])
     wv = np.asarray(sol["x"]).ravel()
     arrays = tr.unpack(wv)
@@ -257,6 +285,8 @@ def solve(problem: Problem, scheme: str = "hermite_simpson", solver: str = "ipop
                                 problem.contact.constants() if problem.contact.name == "soft" else None),
         "soft_stages": ([{k: st[k] for k in ("f0", "kappa", "status", "iterations")} for st in stages]
                         if tr.pc_value.size else None),
+        "soft_start": ({"status": pre.status, "iterations": pre.iterations, "solve_time_s": pre.solve_time_s,
+                        "used": warm_start is pre.trajectory} if pre is not None else None),
         "environment": environment(),
     })
     try:
