@@ -72,6 +72,8 @@ CASES = {
     "unknown command": (["fly"], "invalid choice"),
     "reproduce into a file": (["reproduce", "--out", "a_file"], "not a folder"),
     "stiffen a hard contact": (SOLVE + ["--contact", "hard_noslip", "--stiffen"], "for the soft contact"),
+    "bound the depth of a hard contact": (SOLVE + ["--contact", "hard_coulomb", "--max-penetration", "0.005"], "for the soft contact"),
+    "a negative depth bound": (SOLVE + ["--max-penetration", "-0.01"], "--max-penetration"),
     "audit a missing plan": (["audit", "nope.npz"], "does not exist"),
     "audit a truncated plan": (["audit", "truncated.npz"], "corrupt or truncated"),
     "audit a foreign file": (["audit", "foreign.npz"], "not a trajectory file"),

@@ -52,3 +52,26 @@ def test_stiffened_plan_has_no_force_at_a_distance():
     a_plain, a_stiff = audit(plain.trajectory), audit(stiff.trajectory)
     print("penetration", a_plain["max_penetration_m"], "->", a_stiff["max_penetration_m"])
     assert a_plain["off_ground_force_N"] > 10.0 and a_stiff["off_ground_force_N"] < 1e-6
+
+
+def test_bounded_soft_plan_sinks_at_most_its_bound():
+    """solve(max_penetration=5 mm): every node and midpoint of the soft plan within 5 mm of the
+    ground (to IPOPT's constraint tolerance), the plan's own interpolant within 1 cm (the audit;
+    the quarter-interval samples bound the Hermite cubic between the points), the bound named in
+    the plan's meta — where the unbounded default plan of the same hop sinks 2.9 cm."""
+    from trajopt.audit import audit
+    from trajopt.problem import Problem
+    from trajopt.solve import solve
+
+    robot = RobotModel("planar_hopper")
+    result = solve(Problem.for_task("planar_hopper"), max_penetration=0.005)
+    assert result.success, result.failure
+    plan = result.trajectory
+    assert plan.meta["max_penetration_m"] == 0.005
+    q_mid, _, _ = plan.sample((plan.t[:-1] + plan.t[1:]) / 2)
+    gaps = np.array([robot.foot_heights(q) for q in np.vstack([plan.q, q_mid])])
+    assert gaps.min() >= -0.005 - 1e-7
+    assert gaps.min() <= -0.004  # the bound is active: the hop lands on it
+    assert audit(plan, robot=robot)["max_penetration_m"] <= 0.01
+    with pytest.raises(ValueError, match="soft contact"):
+        solve(Problem.for_task("planar_hopper", contact="hard_noslip"), max_penetration=0.005)

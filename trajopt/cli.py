@@ -69,6 +69,8 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--warm-start", default=None, help="a plan (.npz) to start from")
     s.add_argument("--stiffen", action="store_true",
                    help="soft contact: stiffness continuation to f0 = 5 N, kappa = 3.16e5 N/m (trajopt.solve.STIFFNESS_SCHEDULE)")
+    s.add_argument("--max-penetration", type=number_in(0.0, 0.1, " m"), default=None, metavar="D",
+                   help="soft contact: the feet sink at most D m at every plan point and quarter-interval sample")
     s.add_argument("--max-iter", type=integer_in(1, 100_000), default=3000)
     s.add_argument("--out", default=None, help="plan file to write (.npz); default plans/<robot>_<contact>_<scheme>.npz")
     s.add_argument("--plot", default=None, help="write report-style figures to this PNG")
@@ -129,6 +131,8 @@ def cmd_solve(args) -> int:
 
     if args.stiffen and args.contact != "soft":  # usage checks first: nothing built or printed yet
         raise UsageError(f"--stiffen is for the soft contact model, not {args.contact}")
+    if args.max_penetration is not None and args.contact != "soft":
+        raise UsageError(f"--max-penetration is for the soft contact model, not {args.contact}")
     task = get_task(args.robot, args.task)
     goal = _goal_from_args(args, task)
     out = output_file("--out", ".npz")(args.out or Path("plans") / f"{args.robot}_{args.contact}_{args.scheme}.npz")
@@ -147,7 +151,8 @@ def cmd_solve(args) -> int:
               f"solver={args.solver} N={nodes} T={problem.duration:g}s goal={problem.meta['goal']}", flush=True)
     result = solve(problem, scheme=args.scheme, solver=args.solver, warm_start=warm, verbose=verbose,
                    complementarity=args.complementarity, max_iter=args.max_iter,
-                   stiffness_schedule=STIFFNESS_SCHEDULE if args.stiffen else None)
+                   stiffness_schedule=STIFFNESS_SCHEDULE if args.stiffen else None,
+                   max_penetration=args.max_penetration)
     written = None
     audit_result = None
     if result.trajectory is not None and result.converged:

@@ -58,6 +58,7 @@ class PlanMeta(TypedDict, total=False):
     soft_contact_params: dict   # soft contact constants of the final solve stage {f0, kappa, upsilon_hat, dissipation}
     soft_stages: list           # stiffness continuation stages [{f0, kappa, status, iterations}]
     soft_start: dict            # hard contacts started from a soft solve {status, iterations, solve_time_s, used}
+    max_penetration_m: float    # soft contact: the bound on the feet's depth the plan was solved with (None: none)
     max_defect: float
     max_dynamics_residual: float  # N
     max_complementarity: float
@@ -94,7 +95,7 @@ KEY_TYPES: dict[str, tuple] = {
     "solve_cpu_s": _NUM, "build_time_s": _NUM, "cost": _NUM, "nodes": _INT, "duration": _NUM,
     "variable_dt": (bool,), "complementarity": _OPT_STR, "eps_final": _OPT_NUM,
     "contact_ties": _OPT_STR, "soft_contact_params": (dict, type(None)), "soft_stages": (list, type(None)),
-    "soft_start": (dict, type(None)),
+    "soft_start": (dict, type(None)), "max_penetration_m": _OPT_NUM,
     "max_defect": _NUM,
     "max_dynamics_residual": _NUM, "max_complementarity": _NUM, "goal_error_m": _NUM,
     "mjcf_file": (str,), "mjcf_sha256": _OPT_STR, "joint_names": (list,), "actuator_names": (list,),

@@ -152,7 +152,8 @@ def solve(problem: Problem, scheme: str = "hermite_simpson", solver: str = "ipop
           complementarity: str = "relaxed", eps_final: float = 1e-6, max_iter: int = 3000,
           max_wall_time: float | None = None, symbolic: str = "SX",
           contact_ties: str = "stance", midpoint_rate: bool = False,
-          stiffness_schedule=None, soft_start: bool = True, eps_schedule=None) -> SolveResult:
+          stiffness_schedule=None, soft_start: bool = True, eps_schedule=None,
+          max_penetration: float | None = None) -> SolveResult:
     """Transcribe ``problem`` with ``scheme`` and solve it.
 
     Args:
@@ -169,6 +170,9 @@ def solve(problem: Problem, scheme: str = "hermite_simpson", solver: str = "ipop
             control; False (default) keeps the node-only rate term (see Transcription._rate_cost).
         stiffness_schedule: soft contact only — stages of (f0, κ) multipliers of the MJCF's
             constants (``STIFFNESS_SCHEDULE``); ``((1, 1),)`` solves the MJCF's model alone.
+        max_penetration: soft contact only — the feet sink at most this deep (m) at every node,
+            midpoint and ``TERRAIN_SAMPLES`` fraction of every interval (a constraint; the
+            report's model, unbounded, is the default).
         soft_start: hard contacts without ``warm_start`` — first solve the same problem with the
             soft contact model and start the ε homotopy from that plan; its
             iterations and time count in the result (stage ``contact: soft``).
@@ -180,6 +184,9 @@ def solve(problem: Problem, scheme: str = "hermite_simpson", solver: str = "ipop
         raise ValueError("fatrop does not apply here: its structure detection needs x_{k+1} = F(x_k, u_k) "
                          "stages, and this transcription (accelerations and midpoints as variables, implicit "
                          "dynamics) has none; use --solver ipopt or sqp")
+    if max_penetration is not None and not (problem.contact.name == "soft" and max_penetration >= 0):
+        raise ValueError(f"max_penetration applies to the soft contact model and must be ≥ 0 m, got "
+                         f"{max_penetration!r} with {problem.contact.name}")
     pre = None
     if soft_start and warm_start is None and problem.contact.name.startswith("hard"):
         soft = dataclasses.replace(problem, contact=get_contact_model("soft", problem.robot))
@@ -192,7 +199,8 @@ def solve(problem: Problem, scheme: str = "hermite_simpson", solver: str = "ipop
     t_build = time.perf_counter()
     tr = Transcription(problem, sch, complementarity=complementarity, symbolic=symbolic,
                        contact_ties=contact_ties, midpoint_rate=midpoint_rate,
-                       contact_parameters=bool(stiffness_schedule) and problem.contact.name == "soft")
+                       contact_parameters=bool(stiffness_schedule) and problem.contact.name == "soft",
+                       max_penetration=max_penetration)
     opts = _solver_options(solver, verbose, max_iter, max_wall_time)
     if symbolic == "MX":
         opts["expand"] = False
@@ -285,6 +293,7 @@ def solve(problem: Problem, scheme: str = "hermite_simpson", solver: str = "ipop
                                 problem.contact.constants() if problem.contact.name == "soft" else None),
         "soft_stages": ([{k: st[k] for k in ("f0", "kappa", "status", "iterations")} for st in stages]
                         if tr.pc_value.size else None),
+        "max_penetration_m": max_penetration,
         "soft_start": ({"status": pre.status, "iterations": pre.iterations, "solve_time_s": pre.solve_time_s,
                         "used": warm_start is pre.trajectory} if pre is not None else None),
         "environment": environment(),

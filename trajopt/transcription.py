@@ -73,7 +73,8 @@ class Transcription:
 
     def __init__(self, problem: Problem, scheme: Scheme, complementarity: str = "relaxed",
                  penalty_weight: float = 1e3, symbolic: str = "SX", contact_ties: str = "stance",
-                 midpoint_rate: bool = False, contact_parameters: bool = False):
+                 midpoint_rate: bool = False, contact_parameters: bool = False,
+                 max_penetration: float | None = None):
         if complementarity not in COMPLEMENTARITY_MODES:
             raise ValueError(f"unknown complementarity mode {complementarity!r}; allowed: {', '.join(COMPLEMENTARITY_MODES)}")
         self.problem, self.scheme = problem, scheme
@@ -84,6 +85,11 @@ class Transcription:
         terrain = getattr(problem.robot, "terrain", None)
         #: non-penetration samples between the nodes (TERRAIN_SAMPLES): hard contacts on terrain
         self.terrain_samples = bool(problem.contact.hard and terrain is not None and not terrain.flat)
+        #: soft contact: the feet may sink at most this deep (m) at every point and at the
+        #: TERRAIN_SAMPLES fractions of every interval (None: unbounded, the report's model)
+        if max_penetration is not None and not (problem.contact.name == "soft" and max_penetration >= 0):
+            raise ValueError(f"max_penetration applies to the soft contact model and must be ≥ 0 m, got {max_penetration!r}")
+        self.max_penetration = max_penetration
         if contact_ties not in CONTACT_TIE_MODES:
             raise ValueError(f"unknown contact tie mode {contact_ties!r}; allowed: {', '.join(CONTACT_TIE_MODES)}")
         self.tie_midpoints = (contact_ties in ("midpoints", "stance") and scheme.uses_midpoint
@@ -248,9 +254,12 @@ class Transcription:
             return self._point(x[: self.nv], x[self.nv:], w[b.a], w[b.u], w[b.z], self.pc)
 
         def add_point_constraints(b):
+            x = w[b.x]
             res, _, ineq, prod, _ = point_outputs(b)
             self._con(res, 0.0, 0.0, "dynamics")
             self._con(ineq, 0.0, np.inf, "contact")
+            if self.max_penetration is not None:
+                self._con(self.problem.contact.gaps(x[: self.nv]), -self.max_penetration, np.inf, "contact")
             if self.n_products:
                 if self.mode == "relaxed":
                     self._con(prod - self.eps, -np.inf, 0.0, "complementarity")
@@ -282,6 +291,8 @@ class Transcription:
                             self._con(tie - w[self.tie_slacks[k]], -np.inf, 0.0, "complementarity")
                 if self.terrain_samples:
                     self._con(self._between_gaps(w[b0.x], w[b1.x], h, scheme), 0.0, np.inf, "contact")
+                elif self.max_penetration is not None:
+                    self._con(self._between_gaps(w[b0.x], w[b1.x], h, scheme), -self.max_penetration, np.inf, "contact")
                 x_c = w[mid.x] if mid else None
                 f_c = f_of(mid) if mid else None
                 for d in scheme.defects(w[b0.x], w[b1.x], f_of(b0), f_of(b1), h, x_c, f_c):
