@@ -172,7 +172,8 @@ def solve(problem: Problem, scheme: str = "hermite_simpson", solver: str = "ipop
             constants (``STIFFNESS_SCHEDULE``); ``((1, 1),)`` solves the MJCF's model alone.
         max_penetration: soft contact only — the feet sink at most this deep (m) at every node,
             midpoint and ``TERRAIN_SAMPLES`` fraction of every interval (a constraint; the
-            report's model, unbounded, is the default).
+            report's model, unbounded, is the default). With a ``stiffness_schedule`` it applies
+            at its last stage only.
         soft_start: hard contacts without ``warm_start`` — first solve the same problem with the
             soft contact model and start the ε homotopy from that plan; its
             iterations and time count in the result (stage ``contact: soft``).
@@ -223,8 +224,15 @@ def solve(problem: Problem, scheme: str = "hermite_simpson", solver: str = "ipop
     lam_x = lam_g = None
     stages, iterations, t0, cpu0 = [], 0, time.perf_counter(), time.process_time()
     sol, stats = None, {}
+    depth_rows = tr.g_kind == "penetration"
     for stage, (eps, pc) in enumerate(schedule):
-        args = dict(x0=w0, lbx=tr.lbx, ubx=tr.ubx, lbg=tr.lbg, ubg=tr.ubg, p=np.concatenate([[eps], pc]))
+        lbg = tr.lbg
+        if stage < len(schedule) - 1 and depth_rows.any():
+            # the softer stages' ground cannot stop a landing within a few mm (the 3D hopper
+            # with the bound from the first stage: infeasible at κ = 1e4 and at 3.16e4 N/m):
+            # the depth bound applies at the last stiffness stage only
+            lbg = np.where(depth_rows, -np.inf, tr.lbg)
+        args = dict(x0=w0, lbx=tr.lbx, ubx=tr.ubx, lbg=lbg, ubg=tr.ubg, p=np.concatenate([[eps], pc]))
         current = nlp_solver
         if stage > 0 and warm_solver is not None:
             args.update(lam_x0=lam_x, lam_g0=lam_g)

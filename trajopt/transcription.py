@@ -259,7 +259,7 @@ class Transcription:
             self._con(res, 0.0, 0.0, "dynamics")
             self._con(ineq, 0.0, np.inf, "contact")
             if self.max_penetration is not None:
-                self._con(self.problem.contact.gaps(x[: self.nv]), -self.max_penetration, np.inf, "contact")
+                self._con(self.problem.contact.gaps(x[: self.nv]), -self.max_penetration, np.inf, "penetration")
             if self.n_products:
                 if self.mode == "relaxed":
                     self._con(prod - self.eps, -np.inf, 0.0, "complementarity")
@@ -292,7 +292,7 @@ class Transcription:
                 if self.terrain_samples:
                     self._con(self._between_gaps(w[b0.x], w[b1.x], h, scheme), 0.0, np.inf, "contact")
                 elif self.max_penetration is not None:
-                    self._con(self._between_gaps(w[b0.x], w[b1.x], h, scheme), -self.max_penetration, np.inf, "contact")
+                    self._con(self._between_gaps(w[b0.x], w[b1.x], h, scheme), -self.max_penetration, np.inf, "penetration")
                 x_c = w[mid.x] if mid else None
                 f_c = f_of(mid) if mid else None
                 for d in scheme.defects(w[b0.x], w[b1.x], f_of(b0), f_of(b1), h, x_c, f_c):
