@@ -56,6 +56,9 @@ EPS_SCHEDULE = (1e-2, 1e-4)
 #: 0.88 → 0.63 s: no consistent gain, hence not the default. Steps ×√10 in κ converge in
 #: 26-100 iterations each; ×10 steps took 638, and κ = 1e6 N/m did not converge in 3000.
 STIFFNESS_SCHEDULE = ((1.0, 1.0), (0.5, 3.16), (0.2, 10.0), (0.1, 31.6))
+#: iteration cap of a depth-bounded first stiffness stage before it is re-solved unbounded
+#: (``solve(max_penetration=..., stiffness_schedule=...)``)
+DEPTH_PROBE_ITER = 1000
 #: IPOPT restarted at a previous primal-dual solution (homotopy stages after the first)
 WARM_START_OPTIONS = {"ipopt.warm_start_init_point": "yes", "ipopt.warm_start_bound_push": 1e-9,
                       "ipopt.warm_start_mult_bound_push": 1e-9, "ipopt.mu_init": 1e-5}
@@ -172,8 +175,8 @@ def solve(problem: Problem, scheme: str = "hermite_simpson", solver: str = "ipop
             constants (``STIFFNESS_SCHEDULE``); ``((1, 1),)`` solves the MJCF's model alone.
         max_penetration: soft contact only — the feet sink at most this deep (m) at every node,
             midpoint and ``TERRAIN_SAMPLES`` fraction of every interval (a constraint; the
-            report's model, unbounded, is the default). With a ``stiffness_schedule`` it applies
-            at its last stage only.
+            report's model, unbounded, is the default). With a ``stiffness_schedule`` it tightens
+            stage by stage: none at the first stage, then 2^(n−1−k)·D at stage k of n.
         soft_start: hard contacts without ``warm_start`` — first solve the same problem with the
             soft contact model and start the ε homotopy from that plan; its
             iterations and time count in the result (stage ``contact: soft``).
@@ -225,27 +228,39 @@ def solve(problem: Problem, scheme: str = "hermite_simpson", solver: str = "ipop
     stages, iterations, t0, cpu0 = [], 0, time.perf_counter(), time.process_time()
     sol, stats = None, {}
     depth_rows = tr.g_kind == "penetration"
+    staged_depth = bool(depth_rows.any()) and len(schedule) > 1
+    # the bounded first stage, tried with an iteration cap (the planar hop and the biped
+    # converge in 215-265 iterations; the 3D hopper's infeasible try ran 2623 before IPOPT said so)
+    probe_solver = (ca.nlpsol("nlp_depth", plugin, tr.nlp, {**opts, "ipopt.max_iter": min(max_iter, DEPTH_PROBE_ITER)})
+                    if staged_depth and solver == "ipopt" else nlp_solver)
     for stage, (eps, pc) in enumerate(schedule):
-        lbg = tr.lbg
-        if stage < len(schedule) - 1 and depth_rows.any():
-            # the softer stages' ground cannot stop a landing within a few mm (the 3D hopper
-            # with the bound from the first stage: infeasible at κ = 1e4 and at 3.16e4 N/m):
-            # the depth bound applies at the last stiffness stage only
-            lbg = np.where(depth_rows, -np.inf, tr.lbg)
-        args = dict(x0=w0, lbx=tr.lbx, ubx=tr.ubx, lbg=lbg, ubg=tr.ubg, p=np.concatenate([[eps], pc]))
-        current = nlp_solver
-        if stage > 0 and warm_solver is not None:
-            args.update(lam_x0=lam_x, lam_g0=lam_g)
-            current = warm_solver
-        with _interrupts_reraised():
-            sol = current(**args)
-        stats = current.stats()
-        it = int(stats.get("iter_count", 0))
-        iterations += it
-        stages.append({"eps": eps, "status": stats.get("return_status", "?"), "iterations": it,
-                       "success": bool(stats.get("success", False))})
-        if pc.size:
-            stages[-1].update(f0=float(pc[0]), kappa=float(pc[1]))
+        # a depth bound under a stiffness schedule tightens with the stiffness: 2^(n-1-k)·D at
+        # stage k of n (one jump from the unbounded depth to D at the last, stiffest stage
+        # is infeasible for the biped); where the first, softest stage cannot stop a landing
+        # within 2^(n-1)·D (the 3D hopper at κ = 1e4 N/m: infeasible) it is solved unbounded
+        depth_factors = [2.0 ** (len(schedule) - 1 - stage)] if staged_depth else [1.0]
+        if staged_depth and stage == 0:
+            depth_factors.append(np.inf)
+        for factor in depth_factors:
+            lbg = tr.lbg if factor == 1.0 else np.where(depth_rows, -np.inf if np.isinf(factor) else tr.lbg * factor, tr.lbg)
+            args = dict(x0=w0, lbx=tr.lbx, ubx=tr.ubx, lbg=lbg, ubg=tr.ubg, p=np.concatenate([[eps], pc]))
+            current = probe_solver if stage == 0 and not np.isinf(factor) else nlp_solver
+            if stage > 0 and warm_solver is not None:
+                args.update(lam_x0=lam_x, lam_g0=lam_g)
+                current = warm_solver
+            with _interrupts_reraised():
+                sol = current(**args)
+            stats = current.stats()
+            it = int(stats.get("iter_count", 0))
+            iterations += it
+            stages.append({"eps": eps, "status": stats.get("return_status", "?"), "iterations": it,
+                           "success": bool(stats.get("success", False))})
+            if staged_depth:
+                stages[-1]["max_penetration_m"] = None if np.isinf(factor) else float(max_penetration * factor)
+            if pc.size:
+                stages[-1].update(f0=float(pc[0]), kappa=float(pc[1]))
+            if stages[-1]["success"]:
+                break
         tr.pc_value = pc
         if verbose and len(schedule) > 1:
             what = f"f0={pc[0]:g} N kappa={pc[1]:g} N/m" if pc.size else f"eps={eps:.0e}"
