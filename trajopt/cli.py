@@ -6,7 +6,7 @@
         [--workers N] [--address auto|ray://HOST:PORT]
     python -m trajopt solve --robot planar_hopper [--task hop_forward] [--contact soft]
         [--scheme hermite_simpson] [--solver ipopt] [--nodes N] [--goal-x X] [--goal-y Y]
-        [--duration T] [--initial-height H] [--variable-dt] [--warm-start PLAN] [--stiffen]
+        [--duration T] [--initial-height H] [--variable-dt] [--warm-start PLAN] [--stiffen] [--max-penetration D]
         [--out plans/plan.npz] [--plot F.png] [--json]
 
 ``solve`` audits the plan it found (``trajopt.audit``: the interpolant between the nodes, finely

@@ -21,6 +21,7 @@ import casadi as ca
 import numpy as np
 
 from assets.provenance import environment
+from trajopt.blas import pin_blas_threads
 from trajopt.contact import get_contact_model
 from trajopt.problem import Problem
 from trajopt.schemes import get_scheme
@@ -181,6 +182,7 @@ def solve(problem: Problem, scheme: str = "hermite_simpson", solver: str = "ipop
             soft contact model and start the ε homotopy from that plan; its
             iterations and time count in the result (stage ``contact: soft``).
     """
+    pin_blas_threads()  # the same plan in every process (trajopt.blas)
     sch = get_scheme(scheme)
     if solver not in SOLVERS:
         raise ValueError(f"unknown solver {solver!r}; allowed: {', '.join(SOLVERS)}")

@@ -1,0 +1,37 @@
+"""One BLAS thread for the planner: the same inputs give the same plan in every process.
+
+CasADi's IPOPT factorises with MUMPS on CasADi's own OpenBLAS (``libcasadi-tp-openblas``,
+loaded by ``import casadi``), which threads its larger kernels over the machine's cores. The
+threads' summation order changes the rounding, and on the 3D hopper's KKT systems that is
+enough to move IPOPT to another local optimum: measured 2026-12-18, the default soft hop took
+442 iterations (cost 11.24) in a plain process with 2 BLAS threads and 701 iterations (cost
+8.22) in a Ray worker, which sets ``OMP_NUM_THREADS=1``, so ``trajopt solve`` and ``validate
+study`` made different plans of the same task. :func:`pin_blas_threads` sets CasADi's OpenBLAS
+to one thread at run time (the environment variables are read only when the library loads).
+numpy's own BLAS is a different library and is left alone.
+"""
+from __future__ import annotations
+
+import ctypes
+import glob
+import os
+
+#: BLAS threads of the planner's linear algebra
+PLANNER_BLAS_THREADS = 1
+
+
+def _casadi_openblas():
+    import casadi
+
+    paths = sorted(glob.glob(os.path.join(os.path.dirname(casadi.__file__), "libcasadi-tp-openblas.so*")))
+    return ctypes.CDLL(paths[0]) if paths else None
+
+
+def pin_blas_threads(n: int = PLANNER_BLAS_THREADS) -> int | None:
+    """Set CasADi's OpenBLAS to ``n`` threads; returns the count now in effect (None where
+    CasADi ships no OpenBLAS of its own, e.g. another platform's wheel)."""
+    lib = _casadi_openblas()
+    if lib is None or not hasattr(lib, "openblas_set_num_threads"):
+        return None
+    lib.openblas_set_num_threads(int(n))
+    return int(lib.openblas_get_num_threads())
