@@ -4,7 +4,7 @@
     python -m benchmarks.bench_planner contacts  [--repeats 3]   # every robot x contact, Hermite-Simpson
     python -m benchmarks.bench_planner random    [--tasks 20]    # seeded random tasks per robot
     python -m benchmarks.bench_planner scaling                   # N = 25, 50, 100, 200 per scheme
-    python -m benchmarks.bench_planner tasks     [--repeats 3]   # the harder tasks, soft Hermite-Simpson
+    python -m benchmarks.bench_planner tasks     [--repeats 3] [--schemes S ...]  # the harder tasks, soft
     python -m benchmarks.bench_planner mx                        # textbook MX vs our SX, ratio
     python -m benchmarks.bench_planner baseline  [--repeats 5] [--robots R ...]  # robot x contact, HS: now vs old settings
     python -m benchmarks.bench_planner all --json results/bench_planner.json
@@ -243,26 +243,54 @@ HARDER_TASKS = (("planar_hopper", "hop_far"), ("planar_hopper", "step_up"), ("ho
                 ("biped", "walk"))
 
 
-def bench_tasks(repeats: int) -> list[dict]:
+def bench_tasks(repeats: int, schemes=("hermite_simpson",)) -> list[dict]:
     """The harder tasks of ``assets.tasks`` (their own goal, horizon, nodes and scene), soft
-    contact, Hermite-Simpson: median solve wall and CPU time, iterations, success (the MPC
-    issue's bar: ≤ 60 s each)."""
+    contact, per scheme (the scheme's default node factor): median solve wall and CPU time,
+    iterations, success (the harder-tasks issue's bar: ≤ 60 s each), and from the first
+    repeat's plan the stance phases per foot and the flight phases (all feet up ≥ 40 ms, the
+    start's drop included) on the plan's own interpolant."""
+    from assets.tasks import get_task
+    from trajopt.schemes import get_scheme
+    from validate.metrics import plan_stance_phases
+
     rows = []
     for robot, task in HARDER_TASKS:
-        walls, cpus, iters, ok = [], [], [], []
-        for _ in range(repeats):
-            res, _, _ = _solve(robot, task=task)
-            cpus.append(res.solve_cpu_s)  # the solver's own wall and CPU time (no problem build)
-            walls.append(res.solve_time_s)
-            iters.append(res.iterations)
-            ok.append(bool(res.success))
-        row = {"robot": robot, "task": task, "solve_time_s": statistics.median(walls),
-               "solve_cpu_s": statistics.median(cpus), "iterations": statistics.median(iters),
-               "successes": sum(ok), "repeats": repeats}
-        rows.append(row)
-        print(f"{robot:14s} {task:11s} solve {row['solve_time_s']:6.1f} s wall, {row['solve_cpu_s']:6.1f} s CPU, "
-              f"{row['iterations']:.0f} iterations, {sum(ok)}/{repeats} solved", file=sys.stderr, flush=True)
+        for scheme in schemes:
+            nodes = get_task(robot, task).nodes * get_scheme(scheme).default_node_factor
+            walls, cpus, iters, ok, first = [], [], [], [], None
+            for _ in range(repeats):
+                res, _, _ = _solve(robot, task=task, scheme=scheme, nodes=nodes)
+                cpus.append(res.solve_cpu_s)  # the solver's own wall and CPU time (no problem build)
+                walls.append(res.solve_time_s)
+                iters.append(res.iterations)
+                ok.append(bool(res.success))
+                first = first or res
+            row = {"robot": robot, "task": task, "scheme": scheme, "nodes": nodes,
+                   "solve_time_s": statistics.median(walls), "solve_cpu_s": statistics.median(cpus),
+                   "iterations": statistics.median(iters), "successes": sum(ok), "repeats": repeats,
+                   "goal_error_m": first.goal_error_m}
+            if first.trajectory is not None:
+                stances = plan_stance_phases(first.trajectory)
+                row["stances_per_foot"] = [len(p) for p in stances]
+                row["flights"] = _flight_count(first.trajectory, stances)
+            rows.append(row)
+            print(f"{robot:14s} {task:11s} {scheme:16s} solve {row['solve_time_s']:6.1f} s wall, "
+                  f"{row['solve_cpu_s']:6.1f} s CPU, {row['iterations']:.0f} iterations, {sum(ok)}/{repeats} solved, "
+                  f"stances {row.get('stances_per_foot')}, flights {row.get('flights')}", file=sys.stderr, flush=True)
     return rows
+
+
+def _flight_count(plan, stances, min_s: float = 0.04) -> int:
+    """Gaps of ≥ ``min_s`` between the union of all feet's stance phases (and before the first)."""
+    spans = sorted(s for foot in stances for s in foot)
+    merged = []
+    for a, b in spans:
+        if merged and a <= merged[-1][1]:
+            merged[-1][1] = max(merged[-1][1], b)
+        else:
+            merged.append([a, b])
+    edges = [plan.t[0]] + [x for span in merged for x in span] + [plan.t[-1]]
+    return sum(1 for a, b in zip(edges[::2], edges[1::2]) if b - a >= min_s)
 
 
 def main(argv=None) -> int:
@@ -276,6 +304,7 @@ def main(argv=None) -> int:
     parser.add_argument("--address", default=None, help="random tasks: join a Ray cluster")
     parser.add_argument("--robots", nargs="+", default=list(assets.ROBOTS))
     parser.add_argument("--contacts", nargs="+", default=None, help="baseline: these contact models only")
+    parser.add_argument("--schemes", nargs="+", default=["hermite_simpson"], help="tasks: these schemes")
     parser.add_argument("--json", default=None, help="also write the figures to this JSON file")
     args = parser.parse_args(argv)
     out = {"machine": machine()}
@@ -290,7 +319,7 @@ def main(argv=None) -> int:
     if args.what in ("baseline", "all"):
         out["baseline"] = bench_baseline(args.repeats, args.robots, args.contacts)
     if args.what in ("tasks", "all"):
-        out["tasks"] = bench_tasks(max(1, min(args.repeats, 3)))
+        out["tasks"] = bench_tasks(max(1, min(args.repeats, 3)), args.schemes)
     if args.what in ("scaling", "all"):
         out["scaling"] = bench_scaling()
     out["machine"]["load_avg_1min_end"] = os.getloadavg()[0]

@@ -7,24 +7,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from assets.tasks import get_task, task_scene
-
-
-def _contact_phases(plan, gap_m: float = 5e-3, min_s: float = 0.04):
-    """Per foot, the (start, end) times of the plan's stance phases: foot within ``gap_m`` of the
-    ground for at least ``min_s``, sampled on the plan's own interpolant every 2 ms."""
-    from validate.metrics import kinematics
-
-    t = np.arange(plan.t[0], plan.t[-1], 2e-3)
-    q, v, _ = plan.sample(t)
-    _, gaps, _, _ = kinematics(plan.meta["robot"], task_scene(plan.meta["robot"], plan.meta.get("task"))).evaluate(q, v)
-    phases = []
-    for f in range(gaps.shape[1]):
-        on = gaps[:, f] <= gap_m
-        edges = np.flatnonzero(np.diff(np.concatenate(([0], on.astype(int), [0]))))
-        runs = [(t[a], t[min(b, len(t) - 1)]) for a, b in zip(edges[::2], edges[1::2])]
-        phases.append([(a, b) for a, b in runs if b - a >= min_s])
-    return phases
+from assets.tasks import get_task
+from validate.metrics import plan_stance_phases
 
 
 def test_the_new_tasks_are_environment_options():
@@ -76,7 +60,7 @@ def _solve(robot, task, contact="soft", warm_start=None):
 @pytest.mark.slow
 def test_hop_far_finds_three_or_more_flight_phases_and_ends_at_rest():
     plan = _solve("planar_hopper", "hop_far")
-    stances = _contact_phases(plan)[0]
+    stances = plan_stance_phases(plan)[0]
     flights = len(stances) - 1 + (plan.q[0, 1] > plan.q[-1, 1])  # gaps between stances, + the start in the air
     assert flights >= 3, stances
     assert abs(plan.q[-1, 0] - 3.0) < get_task("planar_hopper", "hop_far").goal_tolerance
@@ -86,7 +70,7 @@ def test_hop_far_finds_three_or_more_flight_phases_and_ends_at_rest():
 @pytest.fixture(scope="module")
 def walk_steps():
     plan = _solve("biped", "walk")
-    left, right = _contact_phases(plan)
+    left, right = plan_stance_phases(plan)
     touchdowns = sorted([(a, "L") for a, _ in left] + [(a, "R") for a, _ in right])
     return plan, [foot for _, foot in touchdowns]
 

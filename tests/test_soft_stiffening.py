@@ -75,3 +75,23 @@ def test_bounded_soft_plan_sinks_at_most_its_bound():
     assert audit(plan, robot=robot)["max_penetration_m"] <= 0.01
     with pytest.raises(ValueError, match="soft contact"):
         solve(Problem.for_task("planar_hopper", contact="hard_noslip"), max_penetration=0.005)
+
+
+@pytest.mark.slow
+def test_stiffened_bounded_3d_hop_sinks_less_than_a_centimetre():
+    """The 3D hopper's soft hop sinks 15 cm on its interpolant with the MJCF's ground. With
+    --stiffen --max-penetration 0.005 the bound tightens with the stiffness (8, 4, 2, 1 × 5 mm);
+    the softest stage cannot stop its landing within 4 cm (measured: infeasible), so that stage
+    is re-solved unbounded, and the final plan is within 1 cm of the ground everywhere on its
+    interpolant (measured 5.0 mm)."""
+    from trajopt.audit import audit
+    from trajopt.problem import Problem
+    from trajopt.solve import STIFFNESS_SCHEDULE, solve
+
+    result = solve(Problem.for_task("hopper3d"), stiffness_schedule=STIFFNESS_SCHEDULE, max_penetration=0.005)
+    assert result.success, result.failure
+    first, retry = result.stages[0], result.stages[1]
+    assert not first["success"] and first["max_penetration_m"] == pytest.approx(0.04)
+    assert retry["success"] and retry["max_penetration_m"] is None and retry["kappa"] == first["kappa"]
+    assert [st["max_penetration_m"] for st in result.stages[2:]] == pytest.approx([0.02, 0.01, 0.005])
+    assert audit(result.trajectory)["max_penetration_m"] <= 0.01

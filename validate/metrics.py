@@ -46,7 +46,7 @@ import numpy as np
 
 import assets
 from assets.mjcf_spec import base_slide_dofs
-from assets.tasks import get_task
+from assets.tasks import get_task, task_scene
 
 DIVERGENCE_THRESHOLD_M = 0.25
 #: the goal tolerance of every task (``Task.goal_tolerance``), m; success is judged per task
@@ -113,6 +113,23 @@ def kinematics(robot: str, scene: str | None = None) -> Kinematics:
 def fallen(robot: str, qpos: np.ndarray) -> bool:
     """The environments' fall rule (``Task.fallen``) on one qpos."""
     return bool(get_task(robot).fallen(qpos))
+
+
+def plan_stance_phases(plan, gap_m: float = 5e-3, min_s: float = 0.04) -> list[list[tuple[float, float]]]:
+    """Per foot, the (start, end) times (s) of a plan's stance phases: the foot within ``gap_m``
+    of its task scene's ground for at least ``min_s``, on the plan's own interpolant every 2 ms
+    (the harder tasks' flight and step counts)."""
+    t = np.arange(plan.t[0], plan.t[-1], 2e-3)
+    q, v, _ = plan.sample(t)
+    robot = plan.meta["robot"]
+    _, gaps, _, _ = kinematics(robot, task_scene(robot, plan.meta.get("task"))).evaluate(q, v)
+    phases = []
+    for f in range(gaps.shape[1]):
+        on = gaps[:, f] <= gap_m
+        edges = np.flatnonzero(np.diff(np.concatenate(([0], on.astype(int), [0]))))
+        runs = [(float(t[a]), float(t[min(b, len(t) - 1)])) for a, b in zip(edges[::2], edges[1::2])]
+        phases.append([(a, b) for a, b in runs if b - a >= min_s])
+    return phases
 
 
 def touchdowns(t: np.ndarray, contact: np.ndarray) -> list[float]:
