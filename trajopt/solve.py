@@ -177,7 +177,8 @@ def solve(problem: Problem, scheme: str = "hermite_simpson", solver: str = "ipop
         max_penetration: soft contact only — the feet sink at most this deep (m) at every node,
             midpoint and ``TERRAIN_SAMPLES`` fraction of every interval (a constraint; the
             report's model, unbounded, is the default). With a ``stiffness_schedule`` it tightens
-            stage by stage: none at the first stage, then 2^(n−1−k)·D at stage k of n.
+            stage by stage, 2^(n−1−k)·D at stage k of n; a first stage that cannot meet its
+            bound within ``DEPTH_PROBE_ITER`` iterations is re-solved unbounded.
         soft_start: hard contacts without ``warm_start`` — first solve the same problem with the
             soft contact model and start the ε homotopy from that plan; its
             iterations and time count in the result (stage ``contact: soft``).
