@@ -251,7 +251,7 @@ def bench_tasks(repeats: int, schemes=("hermite_simpson",)) -> list[dict]:
     start's drop included) on the plan's own interpolant."""
     from assets.tasks import get_task
     from trajopt.schemes import get_scheme
-    from validate.metrics import plan_stance_phases
+    from validate.metrics import plan_flight_count, plan_stance_phases
 
     rows = []
     for robot, task in HARDER_TASKS:
@@ -272,7 +272,7 @@ def bench_tasks(repeats: int, schemes=("hermite_simpson",)) -> list[dict]:
             if first.trajectory is not None:
                 stances = plan_stance_phases(first.trajectory)
                 row["stances_per_foot"] = [len(p) for p in stances]
-                row["flights"] = _flight_count(first.trajectory, stances)
+                row["flights"] = plan_flight_count(first.trajectory, stances)
             rows.append(row)
             print(f"{robot:14s} {task:11s} {scheme:16s} solve {row['solve_time_s']:6.1f} s wall, "
                   f"{row['solve_cpu_s']:6.1f} s CPU, {row['iterations']:.0f} iterations, {sum(ok)}/{repeats} solved, "
@@ -280,21 +280,10 @@ def bench_tasks(repeats: int, schemes=("hermite_simpson",)) -> list[dict]:
     return rows
 
 
-def _flight_count(plan, stances, min_s: float = 0.04) -> int:
-    """Gaps of ≥ ``min_s`` between the union of all feet's stance phases (and before the first)."""
-    spans = sorted(s for foot in stances for s in foot)
-    merged = []
-    for a, b in spans:
-        if merged and a <= merged[-1][1]:
-            merged[-1][1] = max(merged[-1][1], b)
-        else:
-            merged.append([a, b])
-    edges = [plan.t[0]] + [x for span in merged for x in span] + [plan.t[-1]]
-    return sum(1 for a, b in zip(edges[::2], edges[1::2]) if b - a >= min_s)
-
-
 def main(argv=None) -> int:
     import assets
+    from trajopt.contact import CONTACT_MODELS
+    from trajopt.schemes import SCHEMES
 
     parser = argparse.ArgumentParser(prog="python -m benchmarks.bench_planner")
     parser.add_argument("what", choices=["schemes", "contacts", "random", "scaling", "mx", "baseline", "tasks", "all"])
@@ -303,8 +292,10 @@ def main(argv=None) -> int:
     parser.add_argument("--workers", type=int, default=None, help="random tasks: CPUs of the local Ray")
     parser.add_argument("--address", default=None, help="random tasks: join a Ray cluster")
     parser.add_argument("--robots", nargs="+", default=list(assets.ROBOTS))
-    parser.add_argument("--contacts", nargs="+", default=None, help="baseline: these contact models only")
-    parser.add_argument("--schemes", nargs="+", default=["hermite_simpson"], help="tasks: these schemes")
+    parser.add_argument("--contacts", nargs="+", default=None, choices=list(CONTACT_MODELS),
+                        help="baseline: these contact models only")
+    parser.add_argument("--schemes", nargs="+", default=["hermite_simpson"], choices=list(SCHEMES),
+                        help="tasks: these schemes")
     parser.add_argument("--json", default=None, help="also write the figures to this JSON file")
     args = parser.parse_args(argv)
     out = {"machine": machine()}

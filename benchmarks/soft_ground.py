@@ -7,8 +7,9 @@ For each robot's default task (soft contact, Hermite-Simpson, the task's N) two 
 * ``default`` — the report's soft model with the MJCF's constants (f0 = 50 N, κ = 1e4 N/m),
   feet free to sink (the "swamp" of issue 16: 3–10 cm);
 * ``bounded`` — ``solve(max_penetration=DEPTH, stiffness_schedule=STIFFNESS_SCHEDULE)``: the
-  stiffness continuation to f0 = 5 N, κ = 3.16e5 N/m, its last stage with the feet at most
-  ``DEPTH`` deep at every node, midpoint and quarter-interval sample of the plan's interpolant.
+  stiffness continuation to f0 = 5 N, κ = 3.16e5 N/m with the feet's depth bounded at every
+  node, midpoint and quarter-interval sample of the plan's interpolant, tightening stage by
+  stage to ``DEPTH`` at the last (``trajopt.solve.solve``'s ``max_penetration``).
 
 Per plan: solve wall and CPU time, iterations, cost, the audit's deepest penetration on the
 plan's own interpolant, and the sim-to-plan mismatch under MuJoCo's default contact
@@ -23,7 +24,8 @@ import os
 import sys
 import time
 
-#: plan points may sink at most this deep (m); the interpolant between them dips a few mm more
+#: plan points may sink at most this deep (m); the interpolant between them dipped under 1 mm
+#: more (5.0–5.6 mm deep, measured 2026-12-18)
 DEFAULT_DEPTH_M = 0.005
 
 

@@ -79,7 +79,7 @@ def test_bounded_soft_plan_sinks_at_most_its_bound():
 
 @pytest.mark.slow
 def test_stiffened_bounded_3d_hop_sinks_less_than_a_centimetre():
-    """The 3D hopper's soft hop sinks 15 cm on its interpolant with the MJCF's ground. With
+    """The 3D hopper's soft hop sinks 9.6 cm on its interpolant with the MJCF's ground. With
     --stiffen --max-penetration 0.005 the bound tightens with the stiffness (8, 4, 2, 1 × 5 mm);
     the softest stage cannot stop its landing within 4 cm (measured: infeasible), so that stage
     is re-solved unbounded, and the final plan is within 1 cm of the ground everywhere on its

@@ -15,11 +15,13 @@ from __future__ import annotations
 import ctypes
 import glob
 import os
+from functools import lru_cache
 
 #: BLAS threads of the planner's linear algebra
 PLANNER_BLAS_THREADS = 1
 
 
+@lru_cache(maxsize=1)
 def _casadi_openblas():
     import casadi
 

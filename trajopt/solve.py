@@ -26,7 +26,7 @@ from trajopt.contact import get_contact_model
 from trajopt.problem import Problem
 from trajopt.schemes import get_scheme
 from trajopt.trajectory import Trajectory, TrajectoryError
-from trajopt.transcription import Transcription
+from trajopt.transcription import Transcription, check_max_penetration
 
 SOLVERS = ("ipopt", "sqp", "fatrop")
 #: fatrop is refused with a reason: measured with CasADi 3.8.2, its structure detection
@@ -191,11 +191,9 @@ def solve(problem: Problem, scheme: str = "hermite_simpson", solver: str = "ipop
         raise ValueError("fatrop does not apply here: its structure detection needs x_{k+1} = F(x_k, u_k) "
                          "stages, and this transcription (accelerations and midpoints as variables, implicit "
                          "dynamics) has none; use --solver ipopt or sqp")
-    if max_penetration is not None and not (problem.contact.name == "soft" and max_penetration >= 0):
-        raise ValueError(f"max_penetration applies to the soft contact model and must be ≥ 0 m, got "
-                         f"{max_penetration!r} with {problem.contact.name}")
+    check_max_penetration(problem.contact.name, max_penetration)  # before the soft start's work
     pre = None
-    if soft_start and warm_start is None and problem.contact.name.startswith("hard"):
+    if soft_start and warm_start is None and problem.contact.hard and problem.robot.nc:
         soft = dataclasses.replace(problem, contact=get_contact_model("soft", problem.robot))
         pre = solve(soft, scheme=scheme, solver=solver, verbose=verbose, max_iter=max_iter,
                     max_wall_time=max_wall_time, symbolic=symbolic, midpoint_rate=midpoint_rate)

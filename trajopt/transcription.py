@@ -47,6 +47,12 @@ CONTACT_TIE_MODES = ("stance", "midpoints", "free")
 #: climb a 10-cm step within one interval with the foot on the ground at both ends, the cubic
 #: between them cutting the step's edge by 2.4 cm (measured, step_up hard_noslip).
 TERRAIN_SAMPLES = (0.25, 0.75)
+def check_max_penetration(contact: str, depth: float | None) -> None:
+    """ValueError unless ``depth`` (m) is None, or ≥ 0 with the soft contact model."""
+    if depth is not None and not (contact == "soft" and depth >= 0):
+        raise ValueError(f"max_penetration applies to the soft contact model and must be ≥ 0 m, got {depth!r} with {contact}")
+
+
 #: accelerations enter the NLP divided by this (m/s², rad/s²): keeps the variables O(1)
 ACCEL_SCALE = 10.0
 
@@ -87,8 +93,7 @@ class Transcription:
         self.terrain_samples = bool(problem.contact.hard and terrain is not None and not terrain.flat)
         #: soft contact: the feet may sink at most this deep (m) at every point and at the
         #: TERRAIN_SAMPLES fractions of every interval (None: unbounded, the report's model)
-        if max_penetration is not None and not (problem.contact.name == "soft" and max_penetration >= 0):
-            raise ValueError(f"max_penetration applies to the soft contact model and must be ≥ 0 m, got {max_penetration!r}")
+        check_max_penetration(problem.contact.name, max_penetration)
         self.max_penetration = max_penetration
         if contact_ties not in CONTACT_TIE_MODES:
             raise ValueError(f"unknown contact tie mode {contact_ties!r}; allowed: {', '.join(CONTACT_TIE_MODES)}")
@@ -254,12 +259,11 @@ class Transcription:
             return self._point(x[: self.nv], x[self.nv:], w[b.a], w[b.u], w[b.z], self.pc)
 
         def add_point_constraints(b):
-            x = w[b.x]
             res, _, ineq, prod, _ = point_outputs(b)
             self._con(res, 0.0, 0.0, "dynamics")
             self._con(ineq, 0.0, np.inf, "contact")
             if self.max_penetration is not None:
-                self._con(self.problem.contact.gaps(x[: self.nv]), -self.max_penetration, np.inf, "penetration")
+                self._con(self.problem.contact.gaps(w[b.x][: self.nv]), -self.max_penetration, np.inf, "penetration")
             if self.n_products:
                 if self.mode == "relaxed":
                     self._con(prod - self.eps, -np.inf, 0.0, "complementarity")

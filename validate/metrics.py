@@ -132,6 +132,19 @@ def plan_stance_phases(plan, gap_m: float = 5e-3, min_s: float = 0.04) -> list[l
     return phases
 
 
+def plan_flight_count(plan, stances, min_s: float = 0.04) -> int:
+    """Flight phases of a plan: the gaps of ≥ ``min_s`` before, between and after the union of
+    all feet's ``stances`` (from :func:`plan_stance_phases`)."""
+    merged: list[list[float]] = []
+    for a, b in sorted(s for foot in stances for s in foot):
+        if merged and a <= merged[-1][1]:
+            merged[-1][1] = max(merged[-1][1], b)
+        else:
+            merged.append([a, b])
+    edges = [plan.t[0]] + [x for span in merged for x in span] + [plan.t[-1]]
+    return sum(1 for a, b in zip(edges[::2], edges[1::2]) if b - a >= min_s)
+
+
 def touchdowns(t: np.ndarray, contact: np.ndarray) -> list[float]:
     """Times where any foot goes from flight (False) to contact (True); contact (T, nf)."""
     out = []
