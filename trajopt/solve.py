@@ -326,9 +326,9 @@ def solve(problem: Problem, scheme: str = "hermite_simpson", solver: str = "ipop
         traj = Trajectory(t=arrays["t"], q=arrays["q"], v=arrays["v"], a=arrays["a"], u=arrays["u"],
                           contact_force=arrays["forces"], qfrc_external=arrays["f_ext"], meta=meta,
                           u_mid=arrays["u_mid"], contact_force_mid=arrays["forces_mid"])
-    except TrajectoryError:  # a diverged solver iterate (NaN/inf): no plan, and not a success
+    except TrajectoryError as exc:  # a diverged solver iterate (NaN/inf): no plan, and not a success
         traj, success = None, False
-        failure = failure or "the solver's iterate is not finite"
+        failure = failure or f"the solver's iterate is not a valid plan: {exc}"
         meta.update(success=False, failure=failure)
     return SolveResult(success=success, status=status, iterations=iterations, solve_time_s=solve_s,
                        solve_cpu_s=solve_cpu_s,
