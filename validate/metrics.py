@@ -115,10 +115,13 @@ def fallen(robot: str, qpos: np.ndarray) -> bool:
     return bool(get_task(robot).fallen(qpos))
 
 
-def plan_stance_phases(plan, gap_m: float = 5e-3, min_s: float = 0.04) -> list[list[tuple[float, float]]]:
+def plan_stance_phases(plan, gap_m: float = 5e-3, min_s: float = 0.04,
+                       min_force_N: float | None = None) -> list[list[tuple[float, float]]]:
     """Per foot, the (start, end) times (s) of a plan's stance phases: the foot within ``gap_m``
     of its task scene's ground for at least ``min_s``, on the plan's own interpolant every 2 ms
-    (the harder tasks' flight and step counts)."""
+    (the harder tasks' flight and step counts). With ``min_force_N`` the foot must also carry at
+    least that normal force (the plan's node forces, linear in between): a hard-contact foot that
+    skims the ground within ``gap_m`` without load is then in flight."""
     t = np.arange(plan.t[0], plan.t[-1], 2e-3)
     q, v, _ = plan.sample(t)
     robot = plan.meta["robot"]
@@ -126,10 +129,55 @@ def plan_stance_phases(plan, gap_m: float = 5e-3, min_s: float = 0.04) -> list[l
     phases = []
     for f in range(gaps.shape[1]):
         on = gaps[:, f] <= gap_m
+        if min_force_N is not None:
+            on &= np.interp(t, plan.t, np.linalg.norm(plan.contact_force[:, f], axis=1)) >= min_force_N
         edges = np.flatnonzero(np.diff(np.concatenate(([0], on.astype(int), [0]))))
         runs = [(float(t[a]), float(t[min(b, len(t) - 1)])) for a, b in zip(edges[::2], edges[1::2])]
         phases.append([(a, b) for a, b in runs if b - a >= min_s])
     return phases
+
+
+def footstep_sequence(plan, stances, min_step_m: float = 0.05, names: str = "LR") -> str:
+    """The plan's footsteps in time order, one letter per foot (left, right for the biped): a
+    stance phase (``stances`` from :func:`plan_stance_phases`) whose touch-down point is at least
+    ``min_step_m`` (horizontally) from where the same foot last stood — so a foot that bounces or
+    chatters on one foothold makes one step, not several. "RLRL" alternates."""
+    robot = plan.meta["robot"]
+    kin = kinematics(robot, task_scene(robot, plan.meta.get("task")))
+    horizontal = [0, 1] if robot == "hopper3d" else [0]
+    events = sorted((a, b, f) for f, phases in enumerate(stances) for a, b in phases)
+    last: dict[int, np.ndarray] = {}
+    out = []
+    for a, b, f in events:
+        q, v, _ = plan.sample(np.array([a, b]))
+        feet = kin.evaluate(q, v)[0][:, f, horizontal]
+        if f not in last or np.linalg.norm(feet[0] - last[f]) >= min_step_m:
+            out.append(names[f])
+        last[f] = feet[1]  # where the foot left the ground (a soft foot may have slid)
+    return "".join(out)
+
+
+def alternations(sequence: str) -> int:
+    """How many consecutive footsteps of a :func:`footstep_sequence` change feet."""
+    return sum(a != b for a, b in zip(sequence, sequence[1:]))
+
+
+def plan_stance_slips(plan, stances) -> list[list[float]]:
+    """Per foot and stance phase (from :func:`plan_stance_phases`), how far the foot moves
+    horizontally between the phase's start and end on the plan's interpolant, m: 0 for a planted
+    foot; a soft contact's smooth friction lets a plan skate."""
+    robot = plan.meta["robot"]
+    kin = kinematics(robot, task_scene(robot, plan.meta.get("task")))
+    horizontal = [0, 1] if robot == "hopper3d" else [0]
+    out = []
+    for f, phases in enumerate(stances):
+        slips = []
+        for a, b in phases:
+            q, v, _ = plan.sample(np.array([a, b]))
+            feet = kin.evaluate(q, v)[0]
+            slips.append(float(np.linalg.norm(feet[1, f, horizontal] - feet[0, f, horizontal])))
+        out.append(slips)
+    return out
 
 
 def plan_flight_count(plan, stances, min_s: float = 0.04) -> int:
