@@ -62,6 +62,9 @@ class Task:
             higher (a step's top for ``step_up``).
         waypoints: ((t_s, (x[, y])), ...): base positions the planner must pass within
             ``goal_tolerance`` of, at the node nearest t_s (``hop_around``).
+        guess: planner only: a shaped initial guess after the landing (None: the base glides
+            to the goal, :meth:`trajopt.problem.Problem.guess_state`); ``"biped_walk"``: the
+            stepping guess of :mod:`trajopt.gait_guess` (a guess, not a contact schedule).
     """
 
     robot: str
@@ -89,6 +92,7 @@ class Task:
     scene: str | None = None
     goal_height: float = 0.0
     waypoints: tuple = ()
+    guess: str | None = None
 
     # ----------------------------------------------------------------- derived
     @property
@@ -213,8 +217,14 @@ MAX_PLAN_DURATION_S = 60.0
 # Harder than the report's: the planner must find the gait (no contact schedule is given).
 #: planar hopper: 3 m in 4 s, ending at rest (measured: several flight phases)
 _HOP_FAR = replace(_PLANAR_HOPPER, name="hop_far", goal=(3.0,), duration=4.0, nodes=120, goal_range=(-4.0, 4.0))
-#: biped: 3 m in 4 s, ending at rest (measured: alternating steps)
-_WALK = replace(_BIPED, name="walk", goal=(3.0,), duration=4.0, nodes=100, goal_range=(-4.0, 4.0))
+#: biped: 3 m in 4 s, ending at rest, stepping. Two changes from the report's biped task, both
+#: measured on the soft Hermite-Simpson plan (docs/results: ``walk_gait``): the running weight on
+#: the base's distance to the goal is 0.1 instead of 10 — ∫ 10 (x − x_goal)² dt pays for
+#: arriving early, and the plans lunged: base at 3 m by 1.3 s, then stood (stances R, R, R, L, L;
+#: hard_noslip from the stepping guess L, R, R, R, R, L, L, R) — and the stepping guess of
+#: :mod:`trajopt.gait_guess` (a guess, not a contact schedule).
+_WALK = replace(_BIPED, name="walk", goal=(3.0,), duration=4.0, nodes=100, goal_range=(-4.0, 4.0),
+                q_weight=(0.1,) + _BIPED.q_weight[1:], guess="biped_walk")
 #: planar hopper: onto the 10-cm box whose near face is 0.6 m ahead (terrain/scene_step.xml),
 #: ending at rest on top of it, 1.0 m ahead (the box spans x = 0.6 … 1.6 m). The goal range
 #: keeps the goal on the box's top.

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from assets.tasks import get_task
-from validate.metrics import plan_stance_phases
+from validate.metrics import alternations, footstep_sequence, plan_stance_phases
 
 
 def test_the_new_tasks_are_environment_options():
@@ -68,27 +68,49 @@ def test_hop_far_finds_three_or_more_flight_phases_and_ends_at_rest():
 
 
 @pytest.fixture(scope="module")
-def walk_steps():
-    plan = _solve("biped", "walk")
-    left, right = plan_stance_phases(plan)
-    touchdowns = sorted([(a, "L") for a, _ in left] + [(a, "R") for a, _ in right])
-    return plan, [foot for _, foot in touchdowns]
+def walk_plans():
+    """The walk's soft plan and its hard_noslip plan (started from the soft one, as ``solve``'s
+    default soft start does)."""
+    soft = _solve("biped", "walk")
+    return {"soft": soft, "hard_noslip": _solve("biped", "walk", "hard_noslip", warm_start=soft)}
+
+
+def _footsteps(plan):
+    """The plan's footsteps ("L"/"R" in time order): loaded stances that land ≥ 5 cm from the
+    foot's previous foothold."""
+    return footstep_sequence(plan, plan_stance_phases(plan, min_force_N=5.0))
 
 
 @pytest.mark.slow
-def test_walk_reaches_three_metres_in_four_or_more_steps_and_ends_at_rest(walk_steps):
-    plan, steps = walk_steps
-    assert len(steps) >= 4, steps
+@pytest.mark.parametrize("contact", ["soft", "hard_noslip"])
+def test_walk_reaches_three_metres_in_four_or_more_steps_and_ends_at_rest(walk_plans, contact):
+    plan = walk_plans[contact]
+    assert len(_footsteps(plan)) >= 4, _footsteps(plan)
     assert abs(plan.q[-1, 0] - 3.0) < get_task("biped", "walk").goal_tolerance
     assert np.linalg.norm(plan.v[-1, :2]) < 0.05
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="measured: the soft HS plan shuffles (R, R, R, L, L): nothing in the "
-                                       "cost or the guess asks for alternating feet yet")
-def test_walk_alternates_feet(walk_steps):
-    _, steps = walk_steps
-    assert sum(a != b for a, b in zip(steps, steps[1:])) >= 3, steps
+def test_the_soft_walk_mostly_alternates_feet(walk_plans):
+    """Soft contact lets a foot slide and push from above the ground, so a few steps repeat a
+    foot (measured RLRLLRRLRLRL: 9 of 11 changes); with the report's running cost (10 on the
+    distance to the goal) and the gliding guess it was RLRRL, a lunge."""
+    steps = _footsteps(walk_plans["soft"])
+    assert alternations(steps) >= 0.75 * (len(steps) - 1), steps
+
+
+@pytest.mark.slow
+def test_the_hard_walk_alternates_feet_and_passes_the_audit(walk_plans):
+    """No slip, no force at a distance: a gait of alternating footsteps (measured RLRLRLRL) that
+    is physical between its nodes too (the plan audit: penetration, off-ground force, flight
+    momentum, friction cone, complementarity)."""
+    from trajopt.audit import audit
+
+    plan = walk_plans["hard_noslip"]
+    steps = _footsteps(plan)
+    assert len(steps) >= 6 and alternations(steps) == len(steps) - 1, steps
+    verdict = audit(plan)
+    assert verdict["passed"], verdict["failed_checks"]
 
 
 @pytest.fixture(scope="module")

@@ -35,6 +35,7 @@ class PlanMeta(TypedDict, total=False):
     initial_height: float       # foot clearance at t = 0, m
     goal_tolerance_m: float     # the plan reached the goal within this distance, m
     x_goal: list                # (nq + nv,) goal state of the cost
+    guess: str                  # the task's shaped initial guess (assets.tasks.Task.guess), if any
     # the solve (trajopt.solve)
     contact: str                # planning contact model, or "sim:<variant>" for a recording
     scheme: str                 # transcription scheme, or "recorded" (linear interpolation)
@@ -89,7 +90,7 @@ class PlanMeta(TypedDict, total=False):
 #: key → accepted Python types (JSON null where the writer may leave a value unset)
 KEY_TYPES: dict[str, tuple] = {
     "robot": (str,), "task": (str,), "goal": (list,), "goal_dofs": (list,), "height_dof": _INT,
-    "initial_height": _NUM, "goal_tolerance_m": _OPT_NUM, "x_goal": (list,),
+    "initial_height": _NUM, "goal_tolerance_m": _OPT_NUM, "x_goal": (list,), "guess": _OPT_STR,
     "contact": (str,), "scheme": (str,), "solver": (str,), "transcription": (str,), "status": (str,), "success": (bool,),
     "converged": (bool,), "failure": _OPT_STR, "iterations": _INT, "solve_time_s": _NUM,
     "solve_cpu_s": _NUM, "build_time_s": _NUM, "cost": _NUM, "nodes": _INT, "duration": _NUM,

@@ -128,6 +128,13 @@ class Problem:
         z_flat = self.x_goal[hdof] - ground(axes)
         drop = max(self.x0[hdof] - (z_flat + ground([self.x0[d] for d in gdofs])), 0.0)
         t_land = min(np.sqrt(2 * drop / g), 0.5 * self.duration)
+        if self.meta.get("guess") == "biped_walk" and t > t_land:
+            from trajopt.gait_guess import BipedWalkGuess
+
+            walk = getattr(self, "_walk_guess", None)
+            if walk is None or walk.t0 != t_land:
+                walk = self._walk_guess = BipedWalkGuess(self, t_land)
+            return walk.state(t)
         if t <= t_land:
             x[: nv] = self.x0[: nv]
             x[hdof] = self.x0[hdof] - 0.5 * g * t**2
@@ -197,7 +204,8 @@ class Problem:
                             for tw, xy in spec.waypoints),
             meta={"robot": model.robot, "task": spec.name, "goal": goal_arr.tolist(),
                   "goal_dofs": list(spec.goal_dofs), "height_dof": spec.height_dof, "initial_height": spec.default_height
-                  if initial_height is None else float(initial_height), "goal_tolerance_m": spec.goal_tolerance},
+                  if initial_height is None else float(initial_height), "goal_tolerance_m": spec.goal_tolerance,
+                  **({"guess": spec.guess} if spec.guess else {})},
         )
 
 
