@@ -18,6 +18,7 @@ repeats; the JSON records the load average.
 from __future__ import annotations
 
 import argparse
+import itertools
 import json
 import os
 import platform
@@ -239,44 +240,58 @@ def machine() -> dict:
             "load_avg_1min": os.getloadavg()[0]}
 
 
+#: a stance carries at least this normal force (a hard-contact foot skimming the ground unloaded
+#: within the gap is in flight), N
+STANCE_FORCE_N = 5.0
 HARDER_TASKS = (("planar_hopper", "hop_far"), ("planar_hopper", "step_up"), ("hopper3d", "hop_around"),
                 ("biped", "walk"))
 
 
-def bench_tasks(repeats: int, schemes=("hermite_simpson",)) -> list[dict]:
-    """The harder tasks of ``assets.tasks`` (their own goal, horizon, nodes and scene), soft
-    contact, per scheme (the scheme's default node factor): median solve wall and CPU time,
-    iterations, success (the harder-tasks issue's bar: ≤ 60 s each), and from the first
-    repeat's plan the stance phases per foot and the flight phases (all feet up ≥ 40 ms, the
-    start's drop included) on the plan's own interpolant."""
+def bench_tasks(repeats: int, schemes=("hermite_simpson",), contacts=("soft",), robots=None) -> list[dict]:
+    """The harder tasks of ``assets.tasks`` (their own goal, horizon, nodes and scene), per
+    contact model and scheme (the scheme's default node factor; hard contacts start from the
+    soft plan, as ``solve``'s default soft start): median solve wall and CPU time, iterations,
+    success (the harder-tasks issue's bar: ≤ 60 s each for soft), and from the first repeat's
+    plan the stance phases per foot (within 5 mm of the ground and loaded with ≥ STANCE_FORCE_N),
+    the flight phases (no stance ≥ 40 ms, the start's drop included) on the plan's own
+    interpolant, the biped's footsteps (:func:`validate.metrics.footstep_sequence`) and the plan
+    audit's verdict (failed checks)."""
     from assets.tasks import get_task
+    from trajopt.audit import audit
     from trajopt.schemes import get_scheme
-    from validate.metrics import plan_flight_count, plan_stance_phases
+    from validate.metrics import alternations, footstep_sequence, plan_flight_count, plan_stance_phases
 
     rows = []
-    for robot, task in HARDER_TASKS:
-        for scheme in schemes:
-            nodes = get_task(robot, task).nodes * get_scheme(scheme).default_node_factor
-            walls, cpus, iters, ok, first = [], [], [], [], None
-            for _ in range(repeats):
-                res, _, _ = _solve(robot, task=task, scheme=scheme, nodes=nodes)
-                cpus.append(res.solve_cpu_s)  # the solver's own wall and CPU time (no problem build)
-                walls.append(res.solve_time_s)
-                iters.append(res.iterations)
-                ok.append(bool(res.success))
-                first = first or res
-            row = {"robot": robot, "task": task, "scheme": scheme, "nodes": nodes,
-                   "solve_time_s": statistics.median(walls), "solve_cpu_s": statistics.median(cpus),
-                   "iterations": statistics.median(iters), "successes": sum(ok), "repeats": repeats,
-                   "goal_error_m": first.goal_error_m}
-            if first.trajectory is not None:
-                stances = plan_stance_phases(first.trajectory)
-                row["stances_per_foot"] = [len(p) for p in stances]
-                row["flights"] = plan_flight_count(first.trajectory, stances)
-            rows.append(row)
-            print(f"{robot:14s} {task:11s} {scheme:16s} solve {row['solve_time_s']:6.1f} s wall, "
-                  f"{row['solve_cpu_s']:6.1f} s CPU, {row['iterations']:.0f} iterations, {sum(ok)}/{repeats} solved, "
-                  f"stances {row.get('stances_per_foot')}, flights {row.get('flights')}", file=sys.stderr, flush=True)
+    for (robot, task), contact, scheme in itertools.product(HARDER_TASKS, contacts, schemes):
+        if robots is not None and robot not in robots:
+            continue
+        nodes = get_task(robot, task).nodes * get_scheme(scheme).default_node_factor
+        walls, cpus, iters, ok, first = [], [], [], [], None
+        for _ in range(repeats):
+            res, _, _ = _solve(robot, contact=contact, task=task, scheme=scheme, nodes=nodes)
+            cpus.append(res.solve_cpu_s)  # the solver's own wall and CPU time (no problem build)
+            walls.append(res.solve_time_s)
+            iters.append(res.iterations)
+            ok.append(bool(res.success))
+            first = first or res
+        row = {"robot": robot, "task": task, "contact": contact, "scheme": scheme, "nodes": nodes,
+               "solve_time_s": statistics.median(walls), "solve_cpu_s": statistics.median(cpus),
+               "iterations": statistics.median(iters), "successes": sum(ok), "repeats": repeats,
+               "goal_error_m": first.goal_error_m}
+        if first.trajectory is not None:
+            stances = plan_stance_phases(first.trajectory, min_force_N=STANCE_FORCE_N)
+            row["stances_per_foot"] = [len(p) for p in stances]
+            row["flights"] = plan_flight_count(first.trajectory, stances)
+            if len(stances) > 1:
+                row["footsteps"] = footstep_sequence(first.trajectory, stances)
+                row["alternations"] = alternations(row["footsteps"])
+            verdict = audit(first.trajectory)
+            row["audit_failed_checks"] = verdict["failed_checks"]
+        rows.append(row)
+        print(f"{robot:14s} {task:11s} {contact:12s} {scheme:16s} solve {row['solve_time_s']:6.1f} s wall, "
+              f"{row['solve_cpu_s']:6.1f} s CPU, {row['iterations']:.0f} iterations, {sum(ok)}/{repeats} solved, "
+              f"stances {row.get('stances_per_foot')}, flights {row.get('flights')}, footsteps {row.get('footsteps')}, "
+              f"audit failed {row.get('audit_failed_checks')}", file=sys.stderr, flush=True)
     return rows
 
 
@@ -291,9 +306,9 @@ def main(argv=None) -> int:
     parser.add_argument("--tasks", type=int, default=20)
     parser.add_argument("--workers", type=int, default=None, help="random tasks: CPUs of the local Ray")
     parser.add_argument("--address", default=None, help="random tasks: join a Ray cluster")
-    parser.add_argument("--robots", nargs="+", default=list(assets.ROBOTS))
+    parser.add_argument("--robots", nargs="+", default=list(assets.ROBOTS), choices=list(assets.ROBOTS))
     parser.add_argument("--contacts", nargs="+", default=None, choices=list(CONTACT_MODELS),
-                        help="baseline: these contact models only")
+                        help="baseline, tasks: these contact models only (tasks: default soft)")
     parser.add_argument("--schemes", nargs="+", default=["hermite_simpson"], choices=list(SCHEMES),
                         help="tasks: these schemes")
     parser.add_argument("--json", default=None, help="also write the figures to this JSON file")
@@ -310,7 +325,7 @@ def main(argv=None) -> int:
     if args.what in ("baseline", "all"):
         out["baseline"] = bench_baseline(args.repeats, args.robots, args.contacts)
     if args.what in ("tasks", "all"):
-        out["tasks"] = bench_tasks(max(1, min(args.repeats, 3)), args.schemes)
+        out["tasks"] = bench_tasks(max(1, min(args.repeats, 3)), args.schemes, args.contacts or ("soft",), args.robots)
     if args.what in ("scaling", "all"):
         out["scaling"] = bench_scaling()
     out["machine"]["load_avg_1min_end"] = os.getloadavg()[0]
