@@ -65,6 +65,12 @@ class Task:
         guess: planner only: a shaped initial guess after the landing (None: the base glides
             to the goal, :meth:`trajopt.problem.Problem.guess_state`); ``"biped_walk"``: the
             stepping guess of :mod:`trajopt.gait_guess` (a guess, not a contact schedule).
+        end_at_rest: planner only, soft contact (the hard models keep a free end, see
+            :meth:`trajopt.problem.Problem.for_task`): the last node is a static equilibrium (all
+            accelerations zero, so the contact forces and controls hold the robot), not just a
+            state of zero velocity. Without it a hopper's plan could end at the top of a bounce (v = 0,
+            a = −g): the 3D hop's did, 9 cm above the height MuJoCo stands it at, and no
+            tracker brought the hopper to rest (docs/results: ``mpc_quality``).
     """
 
     robot: str
@@ -93,6 +99,7 @@ class Task:
     goal_height: float = 0.0
     waypoints: tuple = ()
     guess: str | None = None
+    end_at_rest: bool = True
 
     # ----------------------------------------------------------------- derived
     @property

@@ -27,7 +27,7 @@ def robot():
 @pytest.fixture(scope="module")
 def free_fall(robot):
     """0.1 s of free fall from 0.3 m (no contact model): a Hermite-Simpson plan in the air."""
-    problem = Problem.for_task(robot, contact="soft", nodes=11, duration=0.1)
+    problem = Problem.for_task(robot, contact="soft", nodes=11, duration=0.1, end_at_rest=False)
     problem.contact = NoContact(robot)
     result = solve(problem, scheme="hermite_simpson")
     assert result.converged

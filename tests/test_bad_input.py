@@ -46,7 +46,7 @@ def folder(tmp_path_factory):
     from trajopt.solve import solve
 
     root = tmp_path_factory.mktemp("bad_input")
-    problem = Problem.for_task("planar_hopper", contact="soft", nodes=6, duration=0.1)
+    problem = Problem.for_task("planar_hopper", contact="soft", nodes=6, duration=0.1, end_at_rest=False)
     problem.contact = NoContact(problem.robot)
     result = solve(problem, scheme="trapezoidal")
     assert result.converged
@@ -166,8 +166,9 @@ def test_bad_input_is_one_line_exit_2_nothing_written(folder, name):
 
 
 def test_a_converged_plan_that_misses_its_goal_is_a_failure(folder, tmp_path):
-    """The start 1 m up with 0.3 s to hop 2 m: IPOPT converges, the plan ends far from the goal."""
-    proc = _run("trajopt", SOLVE + ["--initial-height", "1", "--goal-x", "2", "--duration", "0.3",
+    """The start 1 m up with 0.3 s to hop 2 m and a free end (at rest it is infeasible): IPOPT
+    converges, the plan ends far from the goal."""
+    proc = _run("trajopt", SOLVE + ["--initial-height", "1", "--goal-x", "2", "--duration", "0.3", "--free-end",
                                     "--out", "p.npz", "--json"], cwd=tmp_path)
     assert proc.returncode == 1, proc.stderr[-800:]
     out = json.loads(proc.stdout.strip().splitlines()[-1])

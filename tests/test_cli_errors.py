@@ -22,7 +22,7 @@ def plans(tmp_path_factory):
     folder = tmp_path_factory.mktemp("plans")
     out = {}
     for robot in ("planar_hopper", "biped"):
-        problem = Problem.for_task(robot, contact="soft", nodes=6, duration=0.1)
+        problem = Problem.for_task(robot, contact="soft", nodes=6, duration=0.1, end_at_rest=False)
         problem.contact = NoContact(problem.robot)  # free fall: a trivially solvable plan
         result = solve(problem, scheme="trapezoidal")
         assert result.converged  # free fall: converged, far from the goal, a valid plan file

@@ -11,7 +11,8 @@ from trajopt.solve import solve
 
 @pytest.fixture(scope="module")
 def soft_plan():
-    result = solve(Problem.for_task("planar_hopper", contact="soft"), scheme="hermite_simpson")
+    """The soft plan a hard solve's soft start makes: the hard problem's own, a free end."""
+    result = solve(Problem.for_task("planar_hopper", contact="soft", end_at_rest=False), scheme="hermite_simpson")
     assert result.success
     return result.trajectory
 

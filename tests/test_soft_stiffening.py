@@ -47,7 +47,8 @@ def test_stiffened_plan_has_no_force_at_a_distance():
     meta = stiff.trajectory.meta
     assert meta["soft_contact_params"]["kappa"] == pytest.approx(3.16e5)
     assert meta["soft_contact_params"]["f0"] == pytest.approx(5.0)
-    assert len(meta["soft_stages"]) == len(STIFFNESS_SCHEDULE)
+    # the schedule with a free end, then the rest continuation's stage on the stiffest ground
+    assert len(meta["soft_stages"]) == len(STIFFNESS_SCHEDULE) + 1
     assert all(s["status"] == "Solve_Succeeded" for s in meta["soft_stages"])
     a_plain, a_stiff = audit(plain.trajectory), audit(stiff.trajectory)
     print("penetration", a_plain["max_penetration_m"], "->", a_stiff["max_penetration_m"])

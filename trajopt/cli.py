@@ -6,7 +6,7 @@
         [--workers N] [--address auto|ray://HOST:PORT]
     python -m trajopt solve --robot planar_hopper [--task hop_forward] [--contact soft]
         [--scheme hermite_simpson] [--solver ipopt] [--nodes N] [--goal-x X] [--goal-y Y]
-        [--duration T] [--initial-height H] [--variable-dt] [--warm-start PLAN] [--stiffen] [--max-penetration D]
+        [--duration T] [--initial-height H] [--variable-dt] [--warm-start PLAN] [--stiffen] [--max-penetration D] [--free-end]
         [--out plans/plan.npz] [--plot F.png] [--json]
 
 ``solve`` audits the plan it found (``trajopt.audit``: the interpolant between the nodes, finely
@@ -71,6 +71,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="soft contact: stiffness continuation to f0 = 5 N, kappa = 3.16e5 N/m (trajopt.solve.STIFFNESS_SCHEDULE)")
     s.add_argument("--max-penetration", type=number_in(0.0, 0.1, " m"), default=None, metavar="D",
                    help="soft contact: the feet sink at most D m at every plan point and quarter-interval sample")
+    s.add_argument("--free-end", action="store_true",
+                   help="soft contact: the last node need not be a static equilibrium (the task ends at rest by default)")
     s.add_argument("--max-iter", type=integer_in(1, 100_000), default=3000)
     s.add_argument("--out", default=None, help="plan file to write (.npz); default plans/<robot>_<contact>_<scheme>.npz")
     s.add_argument("--plot", default=None, help="write report-style figures to this PNG")
@@ -144,7 +146,8 @@ def cmd_solve(args) -> int:
             raise UsageError(f"--warm-start plan is for robot {warm.meta.get('robot')!r}, not {args.robot!r}")
     nodes = args.nodes if args.nodes is not None else task.nodes * get_scheme(args.scheme).default_node_factor
     problem = Problem.for_task(args.robot, task.name, contact=args.contact, goal=goal, duration=args.duration,
-                               nodes=nodes, initial_height=args.initial_height, variable_dt=args.variable_dt)
+                               nodes=nodes, initial_height=args.initial_height, variable_dt=args.variable_dt,
+                               end_at_rest=False if args.free_end else None)
     verbose = not args.json
     if verbose:
         print(f"solving {args.robot}/{task.name}: contact={args.contact} scheme={args.scheme} "

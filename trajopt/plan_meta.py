@@ -36,6 +36,7 @@ class PlanMeta(TypedDict, total=False):
     goal_tolerance_m: float     # the plan reached the goal within this distance, m
     x_goal: list                # (nq + nv,) goal state of the cost
     guess: str                  # the task's shaped initial guess (assets.tasks.Task.guess), if any
+    end_at_rest: bool           # the last node is a static equilibrium (zero accelerations)
     # the solve (trajopt.solve)
     contact: str                # planning contact model, or "sim:<variant>" for a recording
     scheme: str                 # transcription scheme, or "recorded" (linear interpolation)
@@ -90,7 +91,7 @@ class PlanMeta(TypedDict, total=False):
 #: key → accepted Python types (JSON null where the writer may leave a value unset)
 KEY_TYPES: dict[str, tuple] = {
     "robot": (str,), "task": (str,), "goal": (list,), "goal_dofs": (list,), "height_dof": _INT,
-    "initial_height": _NUM, "goal_tolerance_m": _OPT_NUM, "x_goal": (list,), "guess": _OPT_STR,
+    "initial_height": _NUM, "goal_tolerance_m": _OPT_NUM, "x_goal": (list,), "guess": _OPT_STR, "end_at_rest": (bool,),
     "contact": (str,), "scheme": (str,), "solver": (str,), "transcription": (str,), "status": (str,), "success": (bool,),
     "converged": (bool,), "failure": _OPT_STR, "iterations": _INT, "solve_time_s": _NUM,
     "solve_cpu_s": _NUM, "build_time_s": _NUM, "cost": _NUM, "nodes": _INT, "duration": _NUM,

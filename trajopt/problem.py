@@ -68,6 +68,9 @@ class Problem:
     u_upper: np.ndarray | None = None
     meta: dict = field(default_factory=dict)
     waypoints: tuple = ()
+    #: the last node is a static equilibrium: its accelerations are bounded to zero (the
+    #: dynamics residual holds there too, so contact forces and controls carry the robot)
+    end_at_rest: bool = False
 
     def __post_init__(self):
         r = self.robot
@@ -168,8 +171,12 @@ class Problem:
     def for_task(cls, robot: str | RobotModel, task: str | None = None, contact: str = "soft",
                  goal=None, duration: float | None = None, nodes: int | None = None,
                  initial_height: float | None = None, variable_dt: bool = False,
-                 r_rate: float | None = None) -> "Problem":
-        """The report's task for ``robot`` (the names of docs/ARCHITECTURE.md), weights from ``assets.tasks``."""
+                 r_rate: float | None = None, end_at_rest: bool | None = None) -> "Problem":
+        """The report's task for ``robot`` (the names of docs/ARCHITECTURE.md), weights from
+        ``assets.tasks``; ``end_at_rest`` None: the task's (``Task.end_at_rest``) for the soft
+        contact model, off for the hard ones. Measured on the planar hop (Hermite-Simpson): the
+        rest stage of a hard plan at the last ε costs 440-500 more iterations and moves its first
+        flight off the ballistic line (CoM drift 0.5 → 0.9 mm noslip, 0.6 → 2.8 mm Coulomb)."""
         if isinstance(robot, RobotModel):
             model = robot
             spec: Task = get_task(model.robot, task)
@@ -180,6 +187,8 @@ class Problem:
             spec = get_task(robot, task)
             model = RobotModel(robot, scene=spec.scene)
         goal_arr = spec.check_goal(goal)
+        if end_at_rest is None:
+            end_at_rest = spec.end_at_rest and contact == "soft"
         q0, v0 = spec.initial_state(initial_height)
         duration = spec.duration if duration is None else float(duration)
         nodes = spec.nodes if nodes is None else nodes
@@ -202,10 +211,11 @@ class Problem:
             x_lower=x_lo, x_upper=x_hi,
             waypoints=tuple((float(tw), dict(zip(spec.goal_dofs, map(float, xy))), spec.goal_tolerance)
                             for tw, xy in spec.waypoints),
+            end_at_rest=bool(end_at_rest),
             meta={"robot": model.robot, "task": spec.name, "goal": goal_arr.tolist(),
                   "goal_dofs": list(spec.goal_dofs), "height_dof": spec.height_dof, "initial_height": spec.default_height
                   if initial_height is None else float(initial_height), "goal_tolerance_m": spec.goal_tolerance,
-                  **({"guess": spec.guess} if spec.guess else {})},
+                  "end_at_rest": bool(end_at_rest), **({"guess": spec.guess} if spec.guess else {})},
         )
 
 

@@ -182,6 +182,11 @@ def solve(problem: Problem, scheme: str = "hermite_simpson", solver: str = "ipop
         soft_start: hard contacts without ``warm_start`` — first solve the same problem with the
             soft contact model and start the ε homotopy from that plan; its
             iterations and time count in the result (stage ``contact: soft``).
+
+    A problem with ``end_at_rest`` and no ``warm_start`` is solved in two steps (the rest
+    continuation): with a free end (all of the above), then with its last node a static
+    equilibrium, warm from that plan (the last ε and stiffness stage only); the first step's
+    stages (``end: free``), iterations and time count in the result.
     """
     pin_blas_threads()  # the same plan in every process (trajopt.blas)
     sch = get_scheme(scheme)
@@ -192,8 +197,26 @@ def solve(problem: Problem, scheme: str = "hermite_simpson", solver: str = "ipop
                          "stages, and this transcription (accelerations and midpoints as variables, implicit "
                          "dynamics) has none; use --solver ipopt or sqp")
     check_max_penetration(problem.contact.name, max_penetration)  # before the soft start's work
-    pre = None
-    if soft_start and warm_start is None and problem.contact.hard and problem.robot.nc:
+    pre = free = None
+    if problem.end_at_rest and warm_start is None and problem.robot.nc:
+        # rest continuation: the plan with a free end first, then its last node made a static
+        # equilibrium, warm. Solved with the constraint from the start, the planar hop landed
+        # in another optimum (cost 6.56 instead of 5.71) that MPC could not track in MuJoCo
+        # (falls in 5 of 6 variants), and hard plans started from that soft plan drifted
+        # 4-6 mm in their first flight instead of 0.5 mm (measured; docs/results).
+        free = solve(dataclasses.replace(problem, end_at_rest=False), scheme=scheme, solver=solver, verbose=verbose,
+                     complementarity=complementarity, eps_final=eps_final, max_iter=max_iter,
+                     max_wall_time=max_wall_time, symbolic=symbolic, contact_ties=contact_ties,
+                     midpoint_rate=midpoint_rate, stiffness_schedule=stiffness_schedule, soft_start=soft_start,
+                     eps_schedule=eps_schedule, max_penetration=max_penetration)
+        if verbose:
+            print(f"  free end: {free.status} after {free.iterations} iterations", flush=True)
+        if free.converged and free.trajectory is not None:
+            warm_start = free.trajectory
+            eps_schedule = ()  # the homotopy is done: the last stage only (ε_final, the stiffest ground)
+            if stiffness_schedule:
+                stiffness_schedule = [stiffness_schedule[-1]]
+    elif soft_start and warm_start is None and problem.contact.hard and problem.robot.nc:
         soft = dataclasses.replace(problem, contact=get_contact_model("soft", problem.robot))
         pre = solve(soft, scheme=scheme, solver=solver, verbose=verbose, max_iter=max_iter,
                     max_wall_time=max_wall_time, symbolic=symbolic, midpoint_rate=midpoint_rate)
@@ -278,6 +301,11 @@ def solve(problem: Problem, scheme: str = "hermite_simpson", solver: str = "ipop
         iterations += pre.iterations
         stages.insert(0, {"contact": "soft", "eps": None, "status": pre.status, "iterations": pre.iterations,
                           "success": pre.converged, "used": warm_start is pre.trajectory})
+    if free is not None:  # so is the free-end solve of the rest continuation (with its own stages)
+        solve_s += free.solve_time_s
+        solve_cpu_s += free.solve_cpu_s
+        iterations += free.iterations
+        stages[:0] = [{**st, "end": "free"} for st in free.stages]
     converged = bool(stages[-1]["success"])
     wv = np.asarray(sol["x"]).ravel()
     arrays = tr.unpack(wv)
@@ -315,11 +343,13 @@ def solve(problem: Problem, scheme: str = "hermite_simpson", solver: str = "ipop
         "soft_contact_params": (dict(problem.contact.constants(), f0=float(tr.pc_value[0]),
                                      kappa=float(tr.pc_value[1])) if tr.pc_value.size else
                                 problem.contact.constants() if problem.contact.name == "soft" else None),
-        "soft_stages": ([{k: st[k] for k in ("f0", "kappa", "status", "iterations")} for st in stages]
-                        if tr.pc_value.size else None),
+        "soft_stages": ([{k: st[k] for k in ("f0", "kappa", "status", "iterations")} for st in stages
+                         if "f0" in st] if tr.pc_value.size else None),
         "max_penetration_m": max_penetration,
         "soft_start": ({"status": pre.status, "iterations": pre.iterations, "solve_time_s": pre.solve_time_s,
-                        "used": warm_start is pre.trajectory} if pre is not None else None),
+                        "used": warm_start is pre.trajectory} if pre is not None else
+                       free.trajectory.meta.get("soft_start") if free is not None and free.trajectory is not None
+                       else None),
         "environment": environment(),
     })
     try:

@@ -215,13 +215,14 @@ class Transcription:
         self._ubg.append(np.broadcast_to(np.asarray(ub, float), (n,)).copy())
         self._g_kind += [kind] * n
 
-    def _point_vars(self, tag: str, first: bool = False) -> _Block:
+    def _point_vars(self, tag: str, first: bool = False, last: bool = False) -> _Block:
         p = self.problem
         lo, hi = p.x_lower.copy(), p.x_upper.copy()
         if first:
             lo, hi = p.x0, p.x0
         x = self._var(f"x{tag}", self.nx, lo, hi)
-        a = self._var(f"a{tag}", self.nv, -np.inf, np.inf, ACCEL_SCALE)
+        a_bound = 0.0 if (last and p.end_at_rest) else np.inf  # a static equilibrium at the end
+        a = self._var(f"a{tag}", self.nv, -a_bound, a_bound, ACCEL_SCALE)
         u = self._var(f"u{tag}", self.nu, p.u_lower, p.u_upper, self.u_scale)
         zl, zu = p.contact.bounds()
         z = self._var(f"z{tag}", self.nz, zl, zu)
@@ -236,7 +237,7 @@ class Transcription:
         N = p.nodes
         self.nodes, self.mids, self.dt_index, self.tie_slacks = [], [], [], []
         for k in range(N):
-            self.nodes.append(self._point_vars(f"_{k}", first=(k == 0)))
+            self.nodes.append(self._point_vars(f"_{k}", first=(k == 0), last=(k == N - 1)))
             if k < N - 1:
                 if scheme.uses_midpoint:
                     self.mids.append(self._point_vars(f"_c{k}"))

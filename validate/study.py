@@ -5,8 +5,10 @@ variant × controller — as Ray tasks, into a result database.
                              [--workers N] [--address auto|ray://HOST:PORT] [--json]
 
 Cells. Per robot, one **solve task** per (contact model, scheme) (``trajopt.solve`` in the worker,
-the CLI's defaults: the task's nodes × the scheme's node factor; a hard-contact cell is
-warm-started from the soft plan of the same scheme, so its task depends on that one), and one
+the CLI's defaults: the task's nodes × the scheme's node factor; a hard-contact cell starts
+from ``solve``'s own soft start with a free end — the soft cell's plan ends at rest, which
+measured a worse start: first-flight drift 4-6 mm instead of 0.5 — so every cell is the CLI's
+plan, bit for bit, and no cell waits for another), and one
 **replay task** per (plan, simulator variant, controller) (``validate.replay.replay`` with the
 CLI's default stop rules — the path followers stop when the base leaves the plan by 0.25 m,
 ``mpc``, which re-plans to the goal, only when it falls — plus the plan's one-interval defects
@@ -77,18 +79,13 @@ def solve_inputs(robot: str, contact: str, scheme: str, warm_key: str | None, ti
 
 def solve_cells(robot: str, contacts, schemes, timeout, task: str | None = None) -> list[tuple]:
     """The solve cells of ``robot`` as ``(contact, scheme, key, inputs, warm)``, soft first within
-    each scheme: a hard cell is warm-started from the soft cell of its scheme (``warm`` is that
-    cell's key, part of this cell's inputs), so its key follows from the soft cell's."""
+    each scheme. ``warm`` (a warm-starting cell's key, part of the inputs) is None for every cell:
+    hard cells use ``solve``'s soft start (module docstring)."""
     cells = []
     for scheme in schemes:
-        soft_key = None
         for contact in sorted(contacts, key=lambda c: c != "soft"):
-            warm = soft_key if contact != "soft" else None
-            inputs = solve_inputs(robot, contact, scheme, warm, timeout, task)
-            key = content_key("solve", **inputs)
-            if contact == "soft":
-                soft_key = key
-            cells.append((contact, scheme, key, inputs, warm))
+            inputs = solve_inputs(robot, contact, scheme, None, timeout, task)
+            cells.append((contact, scheme, content_key("solve", **inputs), inputs, None))
     return cells
 
 
@@ -156,24 +153,19 @@ def run_study(robots, out, contacts=None, schemes=None, sim_contacts=None, contr
                                   name=f"{robot} {contact}/{scheme} {variant} {ctrl}")
 
         for robot in robots:
-            soft_refs = {}
-            for contact, scheme, key, inputs, warm in solve_cells(robot, contacts, schemes, timeout, task):
+            for contact, scheme, key, inputs, _ in solve_cells(robot, contacts, schemes, timeout, task):
                 old = db.row("solves", key)
                 if old is not None and old["status"] in ("ok", "solve_failed"):
                     stats["reused_solves"] += 1
-                    ref = None
                     if old["status"] == "ok":
                         ref = ray.put({"plan_bytes": db.artefact_bytes(old["plan_file"])})
                         submit_replays(robot, contact, scheme, key, old["plan_sha256"], ref)
                 else:
                     if old is not None:
                         db.delete("solves", key)
-                    ref = solve_refs[key] = runner.submit(
-                        solve_task, inputs, soft_refs.get(scheme) if warm is not None else None,
-                        label=("solve", robot, f"{contact}/{scheme}", key, inputs),
-                        name=f"{robot} solve {contact}/{scheme}")
-                if contact == "soft":
-                    soft_refs[scheme] = ref
+                    solve_refs[key] = runner.submit(solve_task, inputs, None,
+                                                    label=("solve", robot, f"{contact}/{scheme}", key, inputs),
+                                                    name=f"{robot} solve {contact}/{scheme}")
 
         for label, result, error in runner.finished():
             kind = label[0]
