@@ -75,17 +75,18 @@ def test_hard_plan_first_flight_has_no_drift(hard_plan):
 @pytest.mark.slow
 def test_first_flight_drift_per_contact_model_and_scheme():
     """Hermite-Simpson ≤ 1 mm for every contact model on the planar hop; backward Euler's drift
-    printed beside it (first order: no bound asserted). Measured (mm): HS soft 0.61, noslip
-    0.49, Coulomb 0.63; BE 1.72, 5.70, 5.70 (with midpoint_rate=True HS 0.26, 0.27, 0.50)."""
+    printed beside it (first order: no bound asserted). Each plan as the CLI and the study make
+    it (hard ones from their own free-end soft start). Measured (mm): HS soft 0.61, noslip 0.49,
+    Coulomb 0.63; BE 1.81, 6.56, 5.40 (before the soft plans ended at rest, with
+    midpoint_rate=True: HS 0.26, 0.27, 0.50); hard plans started from the soft plan that ends at
+    rest drifted more (Coulomb 1.23 mm)."""
     from trajopt.audit import first_flight_drift
 
     rows = []
     for scheme in ("hermite_simpson", "backward_euler"):
-        soft = None
         for contact in ("soft", "hard_noslip", "hard_coulomb"):
-            result = solve(Problem.for_task("planar_hopper", contact=contact), scheme=scheme, warm_start=soft)
+            result = solve(Problem.for_task("planar_hopper", contact=contact), scheme=scheme)
             assert result.success, (scheme, contact, result.status)
-            soft = soft or result.trajectory
             drift, end = first_flight_drift(result.trajectory)
             rows.append((scheme, contact, drift, end))
             print(f"{scheme:16s} {contact:12s} first-flight CoM drift {1e3 * drift:.3f} mm (flight ends {end:.3f} s)")

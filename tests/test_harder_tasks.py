@@ -69,10 +69,9 @@ def test_hop_far_finds_three_or_more_flight_phases_and_ends_at_rest():
 
 @pytest.fixture(scope="module")
 def walk_plans():
-    """The walk's soft plan and its hard_noslip plan (started from the soft one, as ``solve``'s
-    default soft start does)."""
-    soft = _solve("biped", "walk")
-    return {"soft": soft, "hard_noslip": _solve("biped", "walk", "hard_noslip", warm_start=soft)}
+    """The walk's soft plan and its hard_noslip plan as the CLI and the study make them (the hard
+    one from ``solve``'s own soft start, a free-end soft plan)."""
+    return {"soft": _solve("biped", "walk"), "hard_noslip": _solve("biped", "walk", "hard_noslip")}
 
 
 def _footsteps(plan):
@@ -93,8 +92,9 @@ def test_walk_reaches_three_metres_in_four_or_more_steps_and_ends_at_rest(walk_p
 @pytest.mark.slow
 def test_the_soft_walk_mostly_alternates_feet(walk_plans):
     """Soft contact lets a foot slide and push from above the ground, so a few steps repeat a
-    foot (measured RLRLLRRLRLRL: 9 of 11 changes); with the report's running cost (10 on the
-    distance to the goal) and the gliding guess it was RLRRL, a lunge."""
+    foot (measured RLRLLRRLRLRLL: 9 of 12 changes, the last a shuffle into the rest pose); with
+    the report's running cost (10 on the distance to the goal) and the gliding guess it was
+    RLRRL, a lunge."""
     steps = _footsteps(walk_plans["soft"])
     assert alternations(steps) >= 0.75 * (len(steps) - 1), steps
 

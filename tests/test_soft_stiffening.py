@@ -84,7 +84,8 @@ def test_stiffened_bounded_3d_hop_sinks_less_than_a_centimetre():
     --stiffen --max-penetration 0.005 the bound tightens with the stiffness (8, 4, 2, 1 × 5 mm);
     the softest stage cannot stop its landing within 4 cm (measured: infeasible), so that stage
     is re-solved unbounded, and the final plan is within 1 cm of the ground everywhere on its
-    interpolant (measured 5.0 mm)."""
+    interpolant (measured 5.0 mm). Those stages solve the free end; the rest continuation's
+    stage (the last node a static equilibrium) keeps the final bound."""
     from trajopt.audit import audit
     from trajopt.problem import Problem
     from trajopt.solve import STIFFNESS_SCHEDULE, solve
@@ -94,5 +95,6 @@ def test_stiffened_bounded_3d_hop_sinks_less_than_a_centimetre():
     first, retry = result.stages[0], result.stages[1]
     assert not first["success"] and first["max_penetration_m"] == pytest.approx(0.04)
     assert retry["success"] and retry["max_penetration_m"] is None and retry["kappa"] == first["kappa"]
-    assert [st["max_penetration_m"] for st in result.stages[2:]] == pytest.approx([0.02, 0.01, 0.005])
+    assert [st["max_penetration_m"] for st in result.stages[2:]] == pytest.approx([0.02, 0.01, 0.005, 0.005])
+    assert [st.get("end") for st in result.stages] == ["free"] * 5 + [None]
     assert audit(result.trajectory)["max_penetration_m"] <= 0.01

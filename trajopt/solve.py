@@ -279,7 +279,7 @@ def solve(problem: Problem, scheme: str = "hermite_simpson", solver: str = "ipop
             iterations += it
             stages.append({"eps": eps, "status": stats.get("return_status", "?"), "iterations": it,
                            "success": bool(stats.get("success", False))})
-            if staged_depth:
+            if max_penetration is not None:
                 stages[-1]["max_penetration_m"] = None if np.isinf(factor) else float(max_penetration * factor)
             if pc.size:
                 stages[-1].update(f0=float(pc[0]), kappa=float(pc[1]))
