@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import math
 
+import mujoco
 import numpy as np
 
 MAX_SPACING_M = 0.4
@@ -53,8 +54,6 @@ class BipedWalkGuess:
         stand = problem.x_goal[: r.nv].copy()
         x_start, x_end = float(problem.x0[0]), float(stand[0])
         # leg geometry from the model: hip offset below the torso origin, thigh and shin lengths
-        import mujoco
-
         def body(name):
             return mujoco.mj_name2id(mj, mujoco.mjtObj.mjOBJ_BODY, name)
 
@@ -69,7 +68,6 @@ class BipedWalkGuess:
         self.stand_z = float(stand[1])
         self.stand_offsets = [self._foot_x(stand, side) - stand[0] for side in (0, 1)]  # left, right
         rear, front = (0, 1) if self.stand_offsets[0] <= self.stand_offsets[1] else (1, 0)
-        self.rear = rear
         first = x_start + self.stand_offsets[front]
         last = x_end + self.stand_offsets[rear]
         n = max(1, math.ceil((last - first) / MAX_SPACING_M))
