@@ -38,12 +38,10 @@ def audit_rows(folder: Path) -> list[dict]:
 
 
 def table(rows: list[dict], measured: str) -> dict:
-    from assets.provenance import environment
+    from assets.provenance import versions_line
     from trajopt.audit import THRESHOLDS
 
-    env = environment()
-    versions = (f"Python {env.get('python')}, MuJoCo {env.get('mujoco')}, CasADi {env.get('casadi')} "
-                f"(IPOPT {env.get('ipopt')}, MUMPS), numpy {env.get('numpy')} (requirements/lock.txt)")
+    versions = versions_line() + " (requirements/lock.txt)"
     passed = sum(not r["failed_checks"] for r in rows)
     return {
         "title": f"Plan audit of the study's {len(rows)} plans ({passed} pass every check)",

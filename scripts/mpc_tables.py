@@ -22,17 +22,15 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from assets.outputs import write_text  # noqa: E402
-from assets.provenance import environment  # noqa: E402
+from assets.provenance import environment, versions_line  # noqa: E402
 
 
 def _source(command: str, measured: str) -> dict:
-    env = environment()
-    versions = (f"Python {env['python']}, MuJoCo {env['mujoco']}, CasADi {env['casadi']} (IPOPT {env['ipopt']}), "
-                f"Gymnasium {env['gymnasium']}, numpy {env['numpy']} (requirements/lock.txt)")
     import os
 
     machine = f"{os.cpu_count()} cores ({platform.machine()}, {platform.system()} {platform.release().split('-')[0]})"
-    return {"command": command, "measured": measured, "machine": machine, "versions": versions}
+    return {"command": command, "measured": measured, "machine": machine,
+            "versions": versions_line(environment()) + " (requirements/lock.txt)"}
 
 
 def quality(runs: list[dict], measured: str) -> dict:

@@ -59,5 +59,6 @@ def test_a_task_without_the_guess_keeps_the_gliding_guess():
     task (``Task.guess``)."""
     problem = Problem.for_task("biped")
     assert "guess" not in problem.meta
-    x = problem.guess_state(problem.duration)
-    assert np.allclose(x, problem.x_goal)
+    nv = problem.robot.nv
+    x = problem.guess_state(problem.duration / 2)  # gliding: the joints in the standing pose
+    assert np.allclose(x[3:nv], problem.x_goal[3:nv]) and not hasattr(problem, "_walk_guess")

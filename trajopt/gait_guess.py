@@ -65,8 +65,8 @@ class BipedWalkGuess:
             raise ValueError("the walk guess's inverse kinematics assumes equal thigh and shin lengths")
         geom = mujoco.mj_name2id(mj, mujoco.mjtObj.mjOBJ_GEOM, "left_foot")
         self.radius = float(mj.geom_size[geom][0])
-        self.stand_z = float(stand[1])
-        self.stand_offsets = [self._foot_x(stand, side) - stand[0] for side in (0, 1)]  # left, right
+        feet = np.asarray(r.site_pos(stand)).reshape(-1, 3)  # the model's foot sites, (left, right)
+        self.stand_offsets = [float(feet[side, 0] - stand[0]) for side in (0, 1)]
         rear, front = (0, 1) if self.stand_offsets[0] <= self.stand_offsets[1] else (1, 0)
         first = x_start + self.stand_offsets[front]
         last = x_end + self.stand_offsets[rear]
@@ -80,12 +80,6 @@ class BipedWalkGuess:
         self.t0 = t_land
         self.t1 = t_land + WALK_SHARE * (problem.duration - t_land)
         self.slot = (self.t1 - self.t0) / len(self.steps)
-
-    def _foot_x(self, q, side) -> float:
-        hip, knee = q[3 + 2 * side], q[4 + 2 * side]
-        pitch = q[2]
-        a1, a2 = pitch + hip, pitch + hip + knee
-        return float(q[0] - self.l_thigh * math.sin(a1) - self.l_shin * math.sin(a2))
 
     def _feet(self, t: float):
         """Foot-centre (x, z) of left and right at time t."""

@@ -47,6 +47,8 @@ CONTACT_TIE_MODES = ("stance", "midpoints", "free")
 #: climb a 10-cm step within one interval with the foot on the ground at both ends, the cubic
 #: between them cutting the step's edge by 2.4 cm (measured, step_up hard_noslip).
 TERRAIN_SAMPLES = (0.25, 0.75)
+
+
 def check_max_penetration(contact: str, depth: float | None) -> None:
     """ValueError unless ``depth`` (m) is None, or ≥ 0 with the soft contact model."""
     if depth is not None and not (contact == "soft" and depth >= 0):

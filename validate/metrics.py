@@ -137,23 +137,38 @@ def plan_stance_phases(plan, gap_m: float = 5e-3, min_s: float = 0.04,
     return phases
 
 
+def _stance_feet(plan, stances) -> list[list[tuple[np.ndarray, np.ndarray]]]:
+    """Per foot and stance phase, the foot's horizontal position (goal axes: x[, y]) where the
+    phase starts and where it ends, on the plan's interpolant, m."""
+    robot = plan.meta["robot"]
+    task = get_task(robot, plan.meta.get("task"))
+    kin = kinematics(robot, task.scene)
+    horizontal = list(range(len(task.goal_dofs)))
+    out = []
+    for f, phases in enumerate(stances):
+        ends = []
+        for a, b in phases:
+            q, v, _ = plan.sample(np.array([a, b]))
+            feet = kin.evaluate(q, v)[0][:, f, horizontal]
+            ends.append((feet[0], feet[1]))
+        out.append(ends)
+    return out
+
+
 def footstep_sequence(plan, stances, min_step_m: float = 0.05, names: str = "LR") -> str:
     """The plan's footsteps in time order, one letter per foot (left, right for the biped): a
     stance phase (``stances`` from :func:`plan_stance_phases`) whose touch-down point is at least
     ``min_step_m`` (horizontally) from where the same foot last stood — so a foot that bounces or
     chatters on one foothold makes one step, not several. "RLRL" alternates."""
-    robot = plan.meta["robot"]
-    kin = kinematics(robot, task_scene(robot, plan.meta.get("task")))
-    horizontal = [0, 1] if robot == "hopper3d" else [0]
-    events = sorted((a, b, f) for f, phases in enumerate(stances) for a, b in phases)
+    ends = _stance_feet(plan, stances)
+    events = sorted((a, f, i) for f, phases in enumerate(stances) for i, (a, _) in enumerate(phases))
     last: dict[int, np.ndarray] = {}
     out = []
-    for a, b, f in events:
-        q, v, _ = plan.sample(np.array([a, b]))
-        feet = kin.evaluate(q, v)[0][:, f, horizontal]
-        if f not in last or np.linalg.norm(feet[0] - last[f]) >= min_step_m:
+    for _, f, i in events:
+        down, up = ends[f][i]
+        if f not in last or np.linalg.norm(down - last[f]) >= min_step_m:
             out.append(names[f])
-        last[f] = feet[1]  # where the foot left the ground (a soft foot may have slid)
+        last[f] = up  # where the foot left the ground (a soft foot may have slid)
     return "".join(out)
 
 
@@ -166,18 +181,7 @@ def plan_stance_slips(plan, stances) -> list[list[float]]:
     """Per foot and stance phase (from :func:`plan_stance_phases`), how far the foot moves
     horizontally between the phase's start and end on the plan's interpolant, m: 0 for a planted
     foot; a soft contact's smooth friction lets a plan skate."""
-    robot = plan.meta["robot"]
-    kin = kinematics(robot, task_scene(robot, plan.meta.get("task")))
-    horizontal = [0, 1] if robot == "hopper3d" else [0]
-    out = []
-    for f, phases in enumerate(stances):
-        slips = []
-        for a, b in phases:
-            q, v, _ = plan.sample(np.array([a, b]))
-            feet = kin.evaluate(q, v)[0]
-            slips.append(float(np.linalg.norm(feet[1, f, horizontal] - feet[0, f, horizontal])))
-        out.append(slips)
-    return out
+    return [[float(np.linalg.norm(up - down)) for down, up in foot] for foot in _stance_feet(plan, stances)]
 
 
 def plan_flight_count(plan, stances, min_s: float = 0.04) -> int:

@@ -60,8 +60,10 @@ STUDY_CONTROLLERS = ("open_loop", "pd", "tvlqr", "mpc")
 
 
 # --------------------------------------------------------------------------- keys
-def solve_inputs(robot: str, contact: str, scheme: str, warm_key: str | None, timeout, task: str | None = None) -> dict:
-    """Everything that determines a solve (its key is the content hash of this). ``timeout``:
+def solve_inputs(robot: str, contact: str, scheme: str, timeout, task: str | None = None) -> dict:
+    """Everything that determines a solve (its key is the content hash of this; ``warm_start``
+    stays in it as None: no cell warm-starts from another, and the keys stay those of earlier
+    databases' cold cells). ``timeout``:
     seconds per solve stage, or ``{contact model: seconds}``; ``task``: the robot's task (None:
     its default; the task's scene is part of the MJCF hash)."""
     import assets
@@ -72,20 +74,19 @@ def solve_inputs(robot: str, contact: str, scheme: str, warm_key: str | None, ti
     spec = get_task(robot, task)
     nodes = spec.nodes * SCHEMES[scheme].default_node_factor
     return {"robot": robot, "task": spec.name, "contact": contact, "scheme": scheme, "nodes": nodes,
-            "solver": "ipopt", "warm_start": warm_key, "max_wall_time_s": timeout,
+            "solver": "ipopt", "warm_start": None, "max_wall_time_s": timeout,
             "mjcf_sha256": assets.mjcf_sha256(robot, spec.scene), "code": code_version("assets", "trajopt"),
             "deps": dependency_versions()}
 
 
 def solve_cells(robot: str, contacts, schemes, timeout, task: str | None = None) -> list[tuple]:
-    """The solve cells of ``robot`` as ``(contact, scheme, key, inputs, warm)``, soft first within
-    each scheme. ``warm`` (a warm-starting cell's key, part of the inputs) is None for every cell:
-    hard cells use ``solve``'s soft start (module docstring)."""
+    """The solve cells of ``robot`` as ``(contact, scheme, key, inputs)``, soft first within each
+    scheme (hard cells use ``solve``'s own soft start: module docstring)."""
     cells = []
     for scheme in schemes:
         for contact in sorted(contacts, key=lambda c: c != "soft"):
-            inputs = solve_inputs(robot, contact, scheme, None, timeout, task)
-            cells.append((contact, scheme, content_key("solve", **inputs), inputs, None))
+            inputs = solve_inputs(robot, contact, scheme, timeout, task)
+            cells.append((contact, scheme, content_key("solve", **inputs), inputs))
     return cells
 
 
@@ -153,7 +154,7 @@ def run_study(robots, out, contacts=None, schemes=None, sim_contacts=None, contr
                                   name=f"{robot} {contact}/{scheme} {variant} {ctrl}")
 
         for robot in robots:
-            for contact, scheme, key, inputs, _ in solve_cells(robot, contacts, schemes, timeout, task):
+            for contact, scheme, key, inputs in solve_cells(robot, contacts, schemes, timeout, task):
                 old = db.row("solves", key)
                 if old is not None and old["status"] in ("ok", "solve_failed"):
                     stats["reused_solves"] += 1
@@ -219,7 +220,7 @@ def study_rows(db: ResultsDB, robot: str, contacts, schemes, sim_contacts, contr
     """The study's rows of ``robot`` for the chosen cells, from the database (current code
     and versions only: the keys are recomputed), in plan × variant × controller order."""
     rows = []
-    keys = {(c, sch): key for c, sch, key, _, _ in solve_cells(robot, contacts, schemes, timeout, task)}
+    keys = {(c, sch): key for c, sch, key, _ in solve_cells(robot, contacts, schemes, timeout, task)}
     for contact in contacts:
         for scheme in schemes:
             pid = f"{contact}/{scheme}"
