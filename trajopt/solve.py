@@ -183,10 +183,12 @@ def solve(problem: Problem, scheme: str = "hermite_simpson", solver: str = "ipop
             soft contact model and start the ε homotopy from that plan; its
             iterations and time count in the result (stage ``contact: soft``).
 
-    A problem with ``end_at_rest`` and no ``warm_start`` is solved in two steps (the rest
-    continuation): with a free end (all of the above), then with its last node a static
-    equilibrium, warm from that plan (the last ε and stiffness stage only); the first step's
-    stages (``end: free``), iterations and time count in the result.
+    A problem with ``end_at_rest`` and no ``warm_start`` is solved by a rest continuation: the
+    stages above with the last node's accelerations free (stages ``end: free``), then one more
+    stage at the last ε and stiffness with a_N = 0 (a static equilibrium), warm from the previous
+    stage's primal-dual point. Measured (HS, soft, landed code): +8 iterations on the planar hop,
+    +22 biped, +16 3D hop, +17 ``hop_around``; a cold IPOPT restart from the free plan's primal
+    point alone took +33 / … / +448 (``hop_around`` 66 s instead of 32 s of CPU).
     """
     pin_blas_threads()  # the same plan in every process (trajopt.blas)
     sch = get_scheme(scheme)
@@ -197,27 +199,16 @@ def solve(problem: Problem, scheme: str = "hermite_simpson", solver: str = "ipop
                          "stages, and this transcription (accelerations and midpoints as variables, implicit "
                          "dynamics) has none; use --solver ipopt or sqp")
     check_max_penetration(problem.contact.name, max_penetration)  # before the soft start's work
-    pre = free = None
-    if problem.end_at_rest and warm_start is None and problem.robot.nc:
-        # rest continuation: the plan with a free end first, then its last node made a static
-        # equilibrium, warm. Solved with the constraint from the start, the planar hop landed
-        # in another optimum (cost 6.56 instead of 5.71) that MPC could not track in MuJoCo
-        # (falls in 5 of 6 variants), and hard plans started from that soft plan drifted
-        # 4-6 mm in their first flight instead of 0.5 mm (measured; docs/results).
-        free = solve(dataclasses.replace(problem, end_at_rest=False), scheme=scheme, solver=solver, verbose=verbose,
-                     complementarity=complementarity, eps_final=eps_final, max_iter=max_iter,
-                     max_wall_time=max_wall_time, symbolic=symbolic, contact_ties=contact_ties,
-                     midpoint_rate=midpoint_rate, stiffness_schedule=stiffness_schedule, soft_start=soft_start,
-                     eps_schedule=eps_schedule, max_penetration=max_penetration)
-        if verbose:
-            print(f"  free end: {free.status} after {free.iterations} iterations", flush=True)
-        if free.converged and free.trajectory is not None:
-            warm_start = free.trajectory
-            eps_schedule = ()  # the homotopy is done: the last stage only (ε_final, the stiffest ground)
-            if stiffness_schedule:
-                stiffness_schedule = [stiffness_schedule[-1]]
-    elif soft_start and warm_start is None and problem.contact.hard and problem.robot.nc:
-        soft = dataclasses.replace(problem, contact=get_contact_model("soft", problem.robot))
+    pre = None
+    # rest continuation: the plan with a free end first, then its last node made a static
+    # equilibrium by one more warm stage of the same NLP (only the bounds of a_N change; IPOPT
+    # restarts from the free plan's primal-dual point). Solved with the constraint from the
+    # start, the planar hop landed in another optimum (cost 6.56 instead of 5.71) that MPC could
+    # not track in MuJoCo (falls in 5 of 6 variants), and hard plans started from that soft plan
+    # drifted 4-6 mm in their first flight instead of 0.5 mm (measured; docs/results).
+    rest_stage = bool(problem.end_at_rest and warm_start is None and problem.robot.nc)
+    if soft_start and warm_start is None and problem.contact.hard and problem.robot.nc:
+        soft = dataclasses.replace(problem, contact=get_contact_model("soft", problem.robot), end_at_rest=False)
         pre = solve(soft, scheme=scheme, solver=solver, verbose=verbose, max_iter=max_iter,
                     max_wall_time=max_wall_time, symbolic=symbolic, midpoint_rate=midpoint_rate)
         if verbose:
@@ -244,6 +235,12 @@ def solve(problem: Problem, scheme: str = "hermite_simpson", solver: str = "ipop
         schedule = [(eps_list[-1], pc0 * np.asarray(m, dtype=float)) for m in stiffness_schedule]
     else:
         schedule = [(e, pc0) for e in eps_list]
+    n_free = len(schedule)  # the homotopy's stages; the rest stage (if any) repeats the last
+    # bounds per stage: the homotopy with a free end (a_N unbounded), then the transcription's own
+    lbx_free, ubx_free = tr.lbx.copy(), tr.ubx.copy()
+    if rest_stage:
+        lbx_free[tr.nodes[-1].a], ubx_free[tr.nodes[-1].a] = -np.inf, np.inf
+        schedule.append(schedule[-1])
     warm_solver = None
     if solver == "ipopt" and len(schedule) > 1:  # later stages restart IPOPT from the previous primal-dual point
         warm_solver = ca.nlpsol("nlp_warm", plugin, tr.nlp, {**opts, **WARM_START_OPTIONS})
@@ -252,7 +249,7 @@ def solve(problem: Problem, scheme: str = "hermite_simpson", solver: str = "ipop
     stages, iterations, t0, cpu0 = [], 0, time.perf_counter(), time.process_time()
     sol, stats = None, {}
     depth_rows = tr.g_kind == "penetration"
-    staged_depth = bool(depth_rows.any()) and len(schedule) > 1
+    staged_depth = bool(depth_rows.any()) and n_free > 1
     # the bounded first stage, tried with an iteration cap (the planar hop and the biped
     # converge in 215-265 iterations; the 3D hopper's infeasible try ran 2623 before IPOPT said so)
     probe_solver = (ca.nlpsol("nlp_depth", plugin, tr.nlp, {**opts, "ipopt.max_iter": min(max_iter, DEPTH_PROBE_ITER)})
@@ -262,12 +259,14 @@ def solve(problem: Problem, scheme: str = "hermite_simpson", solver: str = "ipop
         # stage k of n (one jump from the unbounded depth to D at the last, stiffest stage
         # is infeasible for the biped); where the first, softest stage cannot stop a landing
         # within 2^(n-1)·D (the 3D hopper at κ = 1e4 N/m: infeasible) it is solved unbounded
-        depth_factors = [2.0 ** (len(schedule) - 1 - stage)] if staged_depth else [1.0]
+        depth_factors = [2.0 ** max(n_free - 1 - stage, 0)] if staged_depth else [1.0]
         if staged_depth and stage == 0:
             depth_factors.append(np.inf)
         for factor in depth_factors:
             lbg = tr.lbg if factor == 1.0 else np.where(depth_rows, -np.inf if np.isinf(factor) else tr.lbg * factor, tr.lbg)
-            args = dict(x0=w0, lbx=tr.lbx, ubx=tr.ubx, lbg=lbg, ubg=tr.ubg, p=np.concatenate([[eps], pc]))
+            free_end = rest_stage and stage < n_free
+            args = dict(x0=w0, lbx=lbx_free if free_end else tr.lbx, ubx=ubx_free if free_end else tr.ubx,
+                        lbg=lbg, ubg=tr.ubg, p=np.concatenate([[eps], pc]))
             current = probe_solver if stage == 0 and not np.isinf(factor) else nlp_solver
             if stage > 0 and warm_solver is not None:
                 args.update(lam_x0=lam_x, lam_g0=lam_g)
@@ -278,7 +277,7 @@ def solve(problem: Problem, scheme: str = "hermite_simpson", solver: str = "ipop
             it = int(stats.get("iter_count", 0))
             iterations += it
             stages.append({"eps": eps, "status": stats.get("return_status", "?"), "iterations": it,
-                           "success": bool(stats.get("success", False))})
+                           "success": bool(stats.get("success", False)), **({"end": "free"} if free_end else {})})
             if max_penetration is not None:
                 stages[-1]["max_penetration_m"] = None if np.isinf(factor) else float(max_penetration * factor)
             if pc.size:
@@ -301,11 +300,6 @@ def solve(problem: Problem, scheme: str = "hermite_simpson", solver: str = "ipop
         iterations += pre.iterations
         stages.insert(0, {"contact": "soft", "eps": None, "status": pre.status, "iterations": pre.iterations,
                           "success": pre.converged, "used": warm_start is pre.trajectory})
-    if free is not None:  # so is the free-end solve of the rest continuation (with its own stages)
-        solve_s += free.solve_time_s
-        solve_cpu_s += free.solve_cpu_s
-        iterations += free.iterations
-        stages[:0] = [{**st, "end": "free"} for st in free.stages]
     converged = bool(stages[-1]["success"])
     wv = np.asarray(sol["x"]).ravel()
     arrays = tr.unpack(wv)
@@ -347,9 +341,7 @@ def solve(problem: Problem, scheme: str = "hermite_simpson", solver: str = "ipop
                          if "f0" in st] if tr.pc_value.size else None),
         "max_penetration_m": max_penetration,
         "soft_start": ({"status": pre.status, "iterations": pre.iterations, "solve_time_s": pre.solve_time_s,
-                        "used": warm_start is pre.trajectory} if pre is not None else
-                       free.trajectory.meta.get("soft_start") if free is not None and free.trajectory is not None
-                       else None),
+                        "used": warm_start is pre.trajectory} if pre is not None else None),
         "environment": environment(),
     })
     try:
