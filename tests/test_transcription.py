@@ -112,6 +112,19 @@ def test_soft_hop_reaches_goal_at_rest(soft_hop):
     assert RobotModel("planar_hopper").foot_heights(traj.q[-1])[0] <= 0.005  # standing on the ground
 
 
+def test_rest_continuation_is_a_warm_stage_of_the_same_nlp(soft_hop):
+    """The task's rest constraint (a_N = 0) comes as one more stage after the free-end solve,
+    restarted from its primal-dual point: the last node is a static equilibrium, and the stage is
+    cheap (measured 8 iterations on the planar hop; a cold IPOPT restart from the primal point
+    alone took 33, and 448 on the 3D hopper's hop_around)."""
+    stages = soft_hop.stages
+    assert [st.get("end") for st in stages] == ["free", None]
+    assert all(st["success"] for st in stages)
+    assert stages[1]["iterations"] <= 20
+    assert np.max(np.abs(soft_hop.trajectory.a[-1])) <= 1e-9
+    assert soft_hop.trajectory.meta["end_at_rest"] is True
+
+
 def test_plan_invariant_holds_in_mujoco(soft_hop):
     """M a + qfrc_bias − qfrc_passive = qfrc_actuator + qfrc_external at every node, with
     MuJoCo's own terms (contacts and limits off), to IPOPT's acceptable constraint violation
