@@ -40,12 +40,12 @@ Settings. Every constant is in one :class:`MPCSettings`; ``preset`` picks a name
   ``model_steps`` = 5 simulation steps (10 ms; the 0.3-s horizon is 30 steps, re-planned every
   model step), and the linearisation uses forward differences (``fd_centred=False``: half the
   steps). Measured on the task-default plans (docs/results: ``mpc_speed``, ``mpc_quality``):
-  faster than real time on every MuJoCo variant (1.25–1.63× under ``mujoco`` at load 2, 13–16×
-  ``legacy`` in the same run; ``default`` 0.24–0.40×) with the same 8 of 18 successes, but a
-  worse median final error (10 mm against 7 mm for ``default``) and a biped that falls under
-  ``mujoco_stiff``, whose 5-ms contact time constant the 10-ms model cannot represent. Not the
-  default for that reason; the external-force variants gain only the forward differences
-  (planar ``smooth`` 0.09 → 0.18×).
+  faster than real time under ``mujoco`` (1.9–2.3× at load 2, 9–19× ``legacy`` in the same
+  run; ``default`` 0.42–0.53×) but 8 of 18 successes against 11 for ``default``, a worse
+  median final error (9.6 mm against 3.4 mm) and a biped that falls under ``mujoco_stiff``,
+  whose 5-ms contact time constant the 10-ms model cannot represent. Not the default for that
+  reason; the external-force variants gain only the forward differences (``smooth``
+  0.07–0.31× → 0.12–0.41×).
 
 Tried and left off by default (single runs on the planar hopper during development, on a
 loaded machine; not in docs/results): re-planning every 10 steps (half the solves; ``mujoco_elliptic`` then falls), a looser
