@@ -48,11 +48,11 @@ def test_step_up_is_an_environment_option_with_the_step_in_its_scene():
     assert heights[0] - heights[1] == pytest.approx(0.1, abs=2e-3)  # on the step's top, not through it
 
 
-def _solve(robot, task, contact="soft", warm_start=None):
+def _solve(robot, task, contact="soft"):
     from trajopt.problem import Problem
     from trajopt.solve import solve
 
-    result = solve(Problem.for_task(robot, task, contact=contact), scheme="hermite_simpson", warm_start=warm_start)
+    result = solve(Problem.for_task(robot, task, contact=contact), scheme="hermite_simpson")
     assert result.success, result.failure
     return result.trajectory
 
@@ -115,10 +115,12 @@ def test_the_hard_walk_alternates_feet_and_passes_the_audit(walk_plans):
 
 @pytest.fixture(scope="module")
 def step_plans():
-    """The step-up plans, soft and hard_noslip; the hard cell starts from the soft plan, as in the
-    study (cold, it ran out of iterations)."""
-    soft = _solve("planar_hopper", "step_up", "soft")
-    return {"soft": soft, "hard_noslip": _solve("planar_hopper", "step_up", "hard_noslip", warm_start=soft)}
+    """The step-up plans, soft and hard_noslip, as the study and ``trajopt solve`` make them: the
+    hard cell from ``solve``'s own soft start (a free-end soft solve). Warm-started from the soft
+    plan that ends at rest, it converged 8.2 cm short of the goal (tolerance 5 cm); from the
+    guess alone it ran out of iterations."""
+    return {"soft": _solve("planar_hopper", "step_up", "soft"),
+            "hard_noslip": _solve("planar_hopper", "step_up", "hard_noslip")}
 
 
 @pytest.mark.slow
