@@ -197,11 +197,20 @@ def test_sigint_inside_ipopt_raises_keyboard_interrupt():
     assert time.perf_counter() - t0 < 15.0  # the solve stopped at the interrupt (a full one takes ~20 s)
 
 
+def _ignore_sigint():
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
 def test_sigint_during_a_solve_exits_130_and_writes_nothing(tmp_path):
+    """Ctrl-C while the solvers are still being built (1 s after "solving"; the 3D hop's build
+    takes ~3 s), in a process that starts with SIGINT ignored, as a background job does (CI,
+    nohup): the solve is interrupted all the same. Before, only the IPOPT calls were covered, and
+    such a Ctrl-C was lost: the plan was solved and written."""
     proc = subprocess.Popen([sys.executable, "-m", "trajopt", "solve", "--robot", "hopper3d", "--out", "p.npz"],
-                            cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=ENV)
+                            cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=ENV,
+                            preexec_fn=_ignore_sigint)
     assert proc.stdout.readline().startswith("solving")  # the problem is being built and solved
-    time.sleep(5.0)
+    time.sleep(1.0)
     proc.send_signal(signal.SIGINT)
     out, err = proc.communicate(timeout=60)
     assert proc.returncode == 130, err[-800:]

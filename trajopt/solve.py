@@ -95,11 +95,15 @@ def _interrupts_reraised():
     """CasADi turns a Ctrl-C inside IPOPT into the status ``NonIpopt_Exception_Thrown`` and
     returns normally; this notes the SIGINT (then lets CasADi abort the solve as before) and
     raises KeyboardInterrupt once the solver has returned, so that no interrupted solve can be
-    reported as a failed or successful one."""
+    reported as a failed or successful one. It yields the list of SIGINTs seen, for the caller
+    to check between steps. ``solve`` holds it over the whole build and every stage: a process
+    that starts with SIGINT ignored (a background job: CI, ``nohup``) has no Python handler
+    outside it, and a Ctrl-C while the solvers were built (3 s and more for the 3D hop) was
+    lost — the plan was solved and written."""
+    seen: list = []
     if threading.current_thread() is not threading.main_thread():
-        yield
+        yield seen
         return
-    seen = []
     previous = signal.getsignal(signal.SIGINT)
 
     def note(signum, frame):
@@ -108,7 +112,7 @@ def _interrupts_reraised():
 
     signal.signal(signal.SIGINT, note)
     try:
-        yield
+        yield seen
     finally:
         signal.signal(signal.SIGINT, previous)
     if seen:
@@ -215,83 +219,87 @@ def solve(problem: Problem, scheme: str = "hermite_simpson", solver: str = "ipop
             print(f"  soft start: {pre.status} after {pre.iterations} iterations", flush=True)
         if pre.converged and pre.trajectory is not None:
             warm_start = pre.trajectory
-    t_build = time.perf_counter()
-    tr = Transcription(problem, sch, complementarity=complementarity, symbolic=symbolic,
-                       contact_ties=contact_ties, midpoint_rate=midpoint_rate,
-                       contact_parameters=bool(stiffness_schedule) and problem.contact.name == "soft",
-                       max_penetration=max_penetration)
-    opts = _solver_options(solver, verbose, max_iter, max_wall_time)
-    if symbolic == "MX":
-        opts["expand"] = False
-    plugin = {"ipopt": "ipopt", "sqp": "sqpmethod"}[solver]
-    nlp_solver = ca.nlpsol("nlp", plugin, tr.nlp, opts)
+    with _interrupts_reraised() as interrupted:  # the build, every stage and the rest stage
+        t_build = time.perf_counter()
+        tr = Transcription(problem, sch, complementarity=complementarity, symbolic=symbolic,
+                           contact_ties=contact_ties, midpoint_rate=midpoint_rate,
+                           contact_parameters=bool(stiffness_schedule) and problem.contact.name == "soft",
+                           max_penetration=max_penetration)
+        opts = _solver_options(solver, verbose, max_iter, max_wall_time)
+        if symbolic == "MX":
+            opts["expand"] = False
+        plugin = {"ipopt": "ipopt", "sqp": "sqpmethod"}[solver]
+        nlp_solver = ca.nlpsol("nlp", plugin, tr.nlp, opts)
 
-    w0 = tr.initial_guess(warm_start)
-    needs_homotopy = tr.n_products > 0 and complementarity == "relaxed"
-    before = EPS_SCHEDULE if eps_schedule is None else eps_schedule
-    eps_list = [e for e in before if e > eps_final] + [eps_final] if needs_homotopy else [0.0]
-    pc0 = tr.contact_parameters_default()
-    if pc0.size and stiffness_schedule:  # (ε, contact parameters) per stage
-        schedule = [(eps_list[-1], pc0 * np.asarray(m, dtype=float)) for m in stiffness_schedule]
-    else:
-        schedule = [(e, pc0) for e in eps_list]
-    n_free = len(schedule)  # the homotopy's stages; the rest stage (if any) repeats the last
-    # bounds per stage: the homotopy with a free end (a_N unbounded), then the transcription's own
-    lbx_free, ubx_free = tr.lbx.copy(), tr.ubx.copy()
-    if rest_stage:
-        lbx_free[tr.nodes[-1].a], ubx_free[tr.nodes[-1].a] = -np.inf, np.inf
-        schedule.append(schedule[-1])
-    warm_solver = None
-    if solver == "ipopt" and len(schedule) > 1:  # later stages restart IPOPT from the previous primal-dual point
-        warm_solver = ca.nlpsol("nlp_warm", plugin, tr.nlp, {**opts, **WARM_START_OPTIONS})
-    build_s = time.perf_counter() - t_build
-    lam_x = lam_g = None
-    stages, iterations, t0, cpu0 = [], 0, time.perf_counter(), time.process_time()
-    sol, stats = None, {}
-    depth_rows = tr.g_kind == "penetration"
-    staged_depth = bool(depth_rows.any()) and n_free > 1
-    # the bounded first stage, tried with an iteration cap (the planar hop and the biped
-    # converge in 215-265 iterations; the 3D hopper's infeasible try ran 2623 before IPOPT said so)
-    probe_solver = (ca.nlpsol("nlp_depth", plugin, tr.nlp, {**opts, "ipopt.max_iter": min(max_iter, DEPTH_PROBE_ITER)})
-                    if staged_depth and solver == "ipopt" else nlp_solver)
-    for stage, (eps, pc) in enumerate(schedule):
-        # a depth bound under a stiffness schedule tightens with the stiffness: 2^(n-1-k)·D at
-        # stage k of n (one jump from the unbounded depth to D at the last, stiffest stage
-        # is infeasible for the biped); where the first, softest stage cannot stop a landing
-        # within 2^(n-1)·D (the 3D hopper at κ = 1e4 N/m: infeasible) it is solved unbounded
-        depth_factors = [2.0 ** max(n_free - 1 - stage, 0)] if staged_depth else [1.0]
-        if staged_depth and stage == 0:
-            depth_factors.append(np.inf)
-        for factor in depth_factors:
-            lbg = tr.lbg if factor == 1.0 else np.where(depth_rows, -np.inf if np.isinf(factor) else tr.lbg * factor, tr.lbg)
-            free_end = rest_stage and stage < n_free
-            args = dict(x0=w0, lbx=lbx_free if free_end else tr.lbx, ubx=ubx_free if free_end else tr.ubx,
-                        lbg=lbg, ubg=tr.ubg, p=np.concatenate([[eps], pc]))
-            current = probe_solver if stage == 0 and not np.isinf(factor) else nlp_solver
-            if stage > 0 and warm_solver is not None:
-                args.update(lam_x0=lam_x, lam_g0=lam_g)
-                current = warm_solver
-            with _interrupts_reraised():
-                sol = current(**args)
-            stats = current.stats()
-            it = int(stats.get("iter_count", 0))
-            iterations += it
-            stages.append({"eps": eps, "status": stats.get("return_status", "?"), "iterations": it,
-                           "success": bool(stats.get("success", False)), **({"end": "free"} if free_end else {})})
-            if max_penetration is not None:
-                stages[-1]["max_penetration_m"] = None if np.isinf(factor) else float(max_penetration * factor)
-            if pc.size:
-                stages[-1].update(f0=float(pc[0]), kappa=float(pc[1]))
-            if stages[-1]["success"]:
+        w0 = tr.initial_guess(warm_start)
+        needs_homotopy = tr.n_products > 0 and complementarity == "relaxed"
+        before = EPS_SCHEDULE if eps_schedule is None else eps_schedule
+        eps_list = [e for e in before if e > eps_final] + [eps_final] if needs_homotopy else [0.0]
+        pc0 = tr.contact_parameters_default()
+        if pc0.size and stiffness_schedule:  # (ε, contact parameters) per stage
+            schedule = [(eps_list[-1], pc0 * np.asarray(m, dtype=float)) for m in stiffness_schedule]
+        else:
+            schedule = [(e, pc0) for e in eps_list]
+        n_free = len(schedule)  # the homotopy's stages; the rest stage (if any) repeats the last
+        # bounds per stage: the homotopy with a free end (a_N unbounded), then the transcription's own
+        lbx_free, ubx_free = tr.lbx.copy(), tr.ubx.copy()
+        if rest_stage:
+            lbx_free[tr.nodes[-1].a], ubx_free[tr.nodes[-1].a] = -np.inf, np.inf
+            schedule.append(schedule[-1])
+        warm_solver = None
+        if solver == "ipopt" and len(schedule) > 1:  # later stages restart IPOPT from the previous primal-dual point
+            warm_solver = ca.nlpsol("nlp_warm", plugin, tr.nlp, {**opts, **WARM_START_OPTIONS})
+        build_s = time.perf_counter() - t_build
+        lam_x = lam_g = None
+        stages, iterations, t0, cpu0 = [], 0, time.perf_counter(), time.process_time()
+        sol, stats = None, {}
+        depth_rows = tr.g_kind == "penetration"
+        staged_depth = bool(depth_rows.any()) and n_free > 1
+        # the bounded first stage, tried with an iteration cap (the planar hop and the biped
+        # converge in 215-265 iterations; the 3D hopper's infeasible try ran 2623 before IPOPT said so)
+        probe_solver = (ca.nlpsol("nlp_depth", plugin, tr.nlp, {**opts, "ipopt.max_iter": min(max_iter, DEPTH_PROBE_ITER)})
+                        if staged_depth and solver == "ipopt" else nlp_solver)
+        for stage, (eps, pc) in enumerate(schedule):
+            if interrupted:  # a Ctrl-C while the solvers were built, or in the last stage
                 break
-        tr.pc_value = pc
-        if verbose and len(schedule) > 1:
-            what = f"f0={pc[0]:g} N kappa={pc[1]:g} N/m" if pc.size else f"eps={eps:.0e}"
-            print(f"  stage {what}: {stages[-1]['status']} after {it} iterations", flush=True)
-        w0 = np.asarray(sol["x"]).ravel()
-        lam_x, lam_g = sol["lam_x"], sol["lam_g"]
-        if not stages[-1]["success"]:
-            break
+            # a depth bound under a stiffness schedule tightens with the stiffness: 2^(n-1-k)·D at
+            # stage k of n (one jump from the unbounded depth to D at the last, stiffest stage
+            # is infeasible for the biped); where the first, softest stage cannot stop a landing
+            # within 2^(n-1)·D (the 3D hopper at κ = 1e4 N/m: infeasible) it is solved unbounded
+            depth_factors = [2.0 ** max(n_free - 1 - stage, 0)] if staged_depth else [1.0]
+            if staged_depth and stage == 0:
+                depth_factors.append(np.inf)
+            for factor in depth_factors:
+                lbg = tr.lbg if factor == 1.0 else np.where(depth_rows, -np.inf if np.isinf(factor) else tr.lbg * factor, tr.lbg)
+                free_end = rest_stage and stage < n_free
+                args = dict(x0=w0, lbx=lbx_free if free_end else tr.lbx, ubx=ubx_free if free_end else tr.ubx,
+                            lbg=lbg, ubg=tr.ubg, p=np.concatenate([[eps], pc]))
+                current = probe_solver if stage == 0 and not np.isinf(factor) else nlp_solver
+                if stage > 0 and warm_solver is not None:
+                    args.update(lam_x0=lam_x, lam_g0=lam_g)
+                    current = warm_solver
+                sol = current(**args)
+                if interrupted:  # raised as KeyboardInterrupt when the with block ends
+                    break
+                stats = current.stats()
+                it = int(stats.get("iter_count", 0))
+                iterations += it
+                stages.append({"eps": eps, "status": stats.get("return_status", "?"), "iterations": it,
+                               "success": bool(stats.get("success", False)), **({"end": "free"} if free_end else {})})
+                if max_penetration is not None:
+                    stages[-1]["max_penetration_m"] = None if np.isinf(factor) else float(max_penetration * factor)
+                if pc.size:
+                    stages[-1].update(f0=float(pc[0]), kappa=float(pc[1]))
+                if stages[-1]["success"]:
+                    break
+            tr.pc_value = pc
+            if verbose and len(schedule) > 1:
+                what = f"f0={pc[0]:g} N kappa={pc[1]:g} N/m" if pc.size else f"eps={eps:.0e}"
+                print(f"  stage {what}: {stages[-1]['status']} after {it} iterations", flush=True)
+            w0 = np.asarray(sol["x"]).ravel()
+            lam_x, lam_g = sol["lam_x"], sol["lam_g"]
+            if not stages[-1]["success"]:
+                break
     solve_s = time.perf_counter() - t0
     solve_cpu_s = time.process_time() - cpu0  # this process's CPU time: the cost on an idle machine
     if pre is not None:  # the soft start is part of this solve: its time, iterations and stage
