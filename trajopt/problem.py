@@ -174,9 +174,11 @@ class Problem:
                  r_rate: float | None = None, end_at_rest: bool | None = None) -> "Problem":
         """The report's task for ``robot`` (the names of docs/ARCHITECTURE.md), weights from
         ``assets.tasks``; ``end_at_rest`` None: the task's (``Task.end_at_rest``) for the soft
-        contact model, off for the hard ones. Measured on the planar hop (Hermite-Simpson): the
-        rest stage of a hard plan at the last ε costs 440-500 more iterations and moves its first
-        flight off the ballistic line (CoM drift 0.5 → 0.9 mm noslip, 0.6 → 2.8 mm Coulomb)."""
+        contact model, off for the hard ones (their plans, the study's hard cells, were measured
+        with a free end). Measured on the planar hop (Hermite-Simpson): the rest stage of a hard
+        plan, as ``solve``'s warm stage, costs +59 iterations (noslip) and +633 (Coulomb: 30 s
+        instead of 13.5 s of CPU) and leaves the first-flight CoM drift at 0.49 / 0.63 mm; as
+        the earlier cold restart it cost 440-500 and moved the drift to 0.9 / 2.8 mm."""
         if isinstance(robot, RobotModel):
             model = robot
             spec: Task = get_task(model.robot, task)

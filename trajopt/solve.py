@@ -192,7 +192,7 @@ def solve(problem: Problem, scheme: str = "hermite_simpson", solver: str = "ipop
     stage at the last ε and stiffness with a_N = 0 (a static equilibrium), warm from the previous
     stage's primal-dual point. Measured (HS, soft, landed code): +8 iterations on the planar hop,
     +22 biped, +16 3D hop, +17 ``hop_around``; a cold IPOPT restart from the free plan's primal
-    point alone took +33 / … / +448 (``hop_around`` 66 s instead of 32 s of CPU).
+    point alone took +33 / +37 / +100 / +448 (``hop_around`` 66 s instead of 32 s of CPU).
     """
     pin_blas_threads()  # the same plan in every process (trajopt.blas)
     sch = get_scheme(scheme)
@@ -208,7 +208,7 @@ def solve(problem: Problem, scheme: str = "hermite_simpson", solver: str = "ipop
     # equilibrium by one more warm stage of the same NLP (only the bounds of a_N change; IPOPT
     # restarts from the free plan's primal-dual point). Solved with the constraint from the
     # start, the planar hop landed in another optimum (cost 6.56 instead of 5.71) that MPC could
-    # not track in MuJoCo (falls in 5 of 6 variants), and hard plans started from that soft plan
+    # not track in MuJoCo (falls in 4-5 of 6 variants), and hard plans started from that soft plan
     # drifted 4-6 mm in their first flight instead of 0.5 mm (measured; docs/results).
     rest_stage = bool(problem.end_at_rest and warm_start is None and problem.robot.nc)
     if soft_start and warm_start is None and problem.contact.hard and problem.robot.nc:
@@ -260,7 +260,7 @@ def solve(problem: Problem, scheme: str = "hermite_simpson", solver: str = "ipop
         probe_solver = (ca.nlpsol("nlp_depth", plugin, tr.nlp, {**opts, "ipopt.max_iter": min(max_iter, DEPTH_PROBE_ITER)})
                         if staged_depth and solver == "ipopt" else nlp_solver)
         for stage, (eps, pc) in enumerate(schedule):
-            if interrupted:  # a Ctrl-C while the solvers were built, or in the last stage
+            if interrupted:  # a Ctrl-C while the solvers were built
                 break
             # a depth bound under a stiffness schedule tightens with the stiffness: 2^(n-1-k)·D at
             # stage k of n (one jump from the unbounded depth to D at the last, stiffest stage
@@ -292,6 +292,8 @@ def solve(problem: Problem, scheme: str = "hermite_simpson", solver: str = "ipop
                     stages[-1].update(f0=float(pc[0]), kappa=float(pc[1]))
                 if stages[-1]["success"]:
                     break
+            if interrupted:  # no stage epilogue for an aborted solve (it may have no stage yet)
+                break
             tr.pc_value = pc
             if verbose and len(schedule) > 1:
                 what = f"f0={pc[0]:g} N kappa={pc[1]:g} N/m" if pc.size else f"eps={eps:.0e}"

@@ -164,7 +164,7 @@ def run_study(robots, out, contacts=None, schemes=None, sim_contacts=None, contr
                 else:
                     if old is not None:
                         db.delete("solves", key)
-                    solve_refs[key] = runner.submit(solve_task, inputs, None,
+                    solve_refs[key] = runner.submit(solve_task, inputs,
                                                     label=("solve", robot, f"{contact}/{scheme}", key, inputs),
                                                     name=f"{robot} solve {contact}/{scheme}")
 
