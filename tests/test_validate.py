@@ -101,6 +101,29 @@ def test_own_finite_difference_equals_mjd_transitionFD(plan_default):
         assert np.max(np.abs(B1 - B2)) <= 1e-6 * max(1.0, np.max(np.abs(B1)))
 
 
+def test_linearizer_reuses_its_data_without_changing_a_bit(plan_default):
+    """The Linearizer writes only the linearisation point into its MjData (no ``mj_resetData``
+    per call): after linearising elsewhere (and a step that left a solver warm start and a
+    time behind), its Jacobians equal bit for bit those of ``mjd_transitionFD`` on freshly
+    reset data, under a MuJoCo contact variant with contacts active."""
+    import mujoco
+
+    env = make_env("planar_hopper", "mujoco_elliptic")
+    lin = Linearizer(env)
+    m = env.model
+    for k in (0, 15, 30, 59, 15):
+        x = np.concatenate((plan_default.q[k], plan_default.v[k]))
+        lin(np.concatenate((plan_default.q[k - 7], plan_default.v[k - 7])), plan_default.u[k - 7])
+        mujoco.mj_step(m, lin.d)  # leave a warm start and a time behind
+        A, B = lin(x, plan_default.u[k])
+        d = mujoco.MjData(m)
+        d.qpos[:], d.qvel[:], d.ctrl[:] = plan_default.q[k], plan_default.v[k], plan_default.u[k]
+        mujoco.mj_forward(m, d)
+        A0, B0 = np.zeros_like(A), np.zeros_like(B)
+        mujoco.mjd_transitionFD(m, d, lin.eps, True, A0, B0, None, None)
+        assert np.array_equal(A, A0) and np.array_equal(B, B0), k
+
+
 def test_forward_differences_equal_mujocos_and_are_close_to_centred_ones(plan_default):
     """The MPC's cheaper linearisation (``fd_centred=False``, nx + nu + 1 steps instead of
     2 (nx + nu)): our forward differences equal ``mjd_transitionFD``'s forward ones (same
@@ -276,6 +299,56 @@ def test_mpc_presets_settings_and_stop_rules():
     assert get_controller("mpc").stop_rules(0.25).base_error_m is None
     for name in ("open_loop", "pd", "tvlqr", "ilqr"):
         assert get_controller(name).stop_rules(0.25).base_error_m == 0.25
+
+
+def test_c_backward_pass_equals_the_numpy_reference(plan_default):
+    """The C backward pass (validate/controllers/native.py) is the NumPy recursion: on MuJoCo's
+    own Jacobians along a 150-step window of the default plan, with some controls held at their
+    bounds (box-DDP's active set), d, G and the expected decrease agree to 1e-12 relative; a
+    Q_uu that is not positive definite is refused by both. The C code is required here: the
+    machine has gcc."""
+    from validate.controllers.ilqr_solver import backward_pass
+    from validate.controllers.native import backward_pass_c, native_status
+    from validate.controllers.tracking import TrackingCost
+
+    assert native_status().startswith("compiled"), native_status()
+    env = make_env("planar_hopper", "mujoco", goal=plan_default.meta.get("goal"))
+    t = np.arange(150) * env.dt
+    q, v, u = plan_default.sample(t)
+    X, U = np.hstack((q, v)), u.copy()
+    lin = Linearizer(env)
+    AB = [lin(X[k], U[k]) for k in range(149)]
+    A, B = np.array([a for a, _ in AB]), np.array([b for _, b in AB])
+    lo, hi = env.model.actuator_ctrlrange.T
+    U = U[:149]
+    U[::7, 0], U[::5, 1] = hi[0], lo[1]  # at the box: some clamped, some free (the sign of Qu decides)
+    Qk, R, Qf = TrackingCost().matrices(env.model, X, env.dt)
+    Xr = X + 0.01 * np.sin(np.arange(X.size)).reshape(X.shape)
+    args = (A, B, X, U, Xr, U[::-1], Qk[:149], R, Qf, X[-1], 1e-6, lo, hi)
+    (d0, G0, e0), (d1, G1, e1) = backward_pass(*args), backward_pass_c(*args)
+    assert np.abs(d0).max() > 0 and (d0 == 0).any()  # a real step, and some controls held
+    assert np.allclose(d1, d0, rtol=1e-12, atol=1e-12 * np.abs(d0).max())
+    assert np.allclose(G1, G0, rtol=1e-12, atol=1e-12 * np.abs(G0).max())
+    assert np.allclose(e1, e0, rtol=1e-12)
+    bad = args[:10] + (-1e6,) + args[11:]  # μ = −1e6 makes Q_uu + μI indefinite
+    assert backward_pass(*bad) is None and backward_pass_c(*bad) is None
+
+
+def test_c_rollout_equals_the_python_loop(plan_default):
+    """The MPC's closed-loop rollout in C (MuJoCo's own ``mj_step`` called from native.c) is the
+    Python loop: the same 150 steps of u = c + G x through landing and stance of the default
+    plan agree to 1e-12 (the feedback's sums differ only in rounding order)."""
+    from validate.controllers.dynamics import DirectDynamics
+
+    env = make_env("planar_hopper", "mujoco", goal=plan_default.meta.get("goal"))
+    q, v, u = plan_default.sample(np.arange(150) * env.dt)
+    X = np.hstack((q, v))
+    G = 0.1 * np.random.default_rng(0).standard_normal((150, u.shape[1], X.shape[1]))
+    fast, ref = (DirectDynamics(env, 200, np.ones(X.shape[1]), np.ones(u.shape[1]), native=n) for n in (True, False))
+    assert fast.native and not ref.native
+    (X1, U1), (X0, U0) = fast.rollout(X[0], X, u, np.zeros_like(u), G, 0.5), ref.rollout(X[0], X, u, np.zeros_like(u), G, 0.5)
+    assert np.abs(X0[-1] - X[0]).max() > 0.1  # it went somewhere
+    assert np.abs(X1 - X0).max() <= 1e-12 * max(1.0, np.abs(X0).max()) and np.abs(U1 - U0).max() <= 1e-12
 
 
 @pytest.mark.slow

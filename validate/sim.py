@@ -244,11 +244,17 @@ class Linearizer:
         self._limited = self.m.actuator_ctrllimited.astype(bool)
 
     def _set(self, x, u):
-        m, d, nv = self.m, self.d, self.m.nv
-        mujoco.mj_resetData(m, d)
+        """The linearisation point: what ``mj_resetData`` + (x, u) would give, writing only what
+        a forward pass and ``mjd_transitionFD`` read (time, state, controls, the solver warm
+        start, applied forces; this model has no activations, mocap bodies or plugins that the
+        MPC changes). ``mj_resetData`` cost 15 µs a call, a fifth of a planar linearisation;
+        the Jacobians are bit for bit the same (tests/test_validate.py)."""
+        d, nv = self.d, self.m.nv
+        d.time = 0.0
         d.qpos[:] = x[:nv]
         d.qvel[:] = x[nv:]
         d.ctrl[:] = u
+        d.qacc_warmstart[:] = 0
         d.xfrc_applied[:] = 0
         d.qfrc_applied[:] = 0
 

@@ -11,6 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from validate.controllers.lqr import linearize_along
+from validate.controllers.native import rollout_c
 from validate.rollout import StopRules, simulate
 from validate.sim import FD_EPS, Linearizer
 
@@ -68,8 +69,10 @@ class DirectDynamics:
     """
 
     def __init__(self, env, n_steps: int, x_scale, u_scale, eps: float = FD_EPS,
-                 relinearize_tol: float | None = None, centred: bool = True):
+                 relinearize_tol: float | None = None, centred: bool = True, native: bool = True):
         import mujoco
+
+        from validate.controllers.native import library, mj_step_pointer
 
         self._mj = mujoco
         self.env = env
@@ -87,6 +90,11 @@ class DirectDynamics:
         if self.m.na:
             raise ValueError("DirectDynamics does not support actuator activations")
         self._spec = mujoco.mjtState.mjSTATE_PHYSICS
+        #: the MuJoCo-variant rollout loop in C (same steps, u_k to rounding) when the kernels
+        #: compiled and libmujoco's mj_step was found; the Python loop otherwise
+        self.native = bool(native and not self.external and library() is not None and mj_step_pointer() is not None)
+        if self.m.nq + self.m.nv != mujoco.mj_stateSize(self.m, self._spec):
+            self.native = False  # the C loop writes (qpos, qvel) only
         self._warnings = [self.d.warning[i] for i in range(len(self.d.warning))]
         self.offset = 0
         self.tol = relinearize_tol
@@ -125,6 +133,8 @@ class DirectDynamics:
                     apply(m, dd)
                     step2(m, dd)
                 get_state(m, dd, X[k + 1], spec)
+        elif self.native:  # the same loop in C (validate/controllers/native.py), MuJoCo's mj_step
+            rollout_c(m, dd, T, c, G, X, U)
         else:
             for k in range(T):
                 u = U[k] = c[k] + G[k] @ X[k]

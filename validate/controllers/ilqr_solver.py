@@ -22,7 +22,13 @@ the solve stops, ``no_decrease``, μ back to ``mu_min``); accepted → μ ÷ ``m
 
 Two callers, two settings instances, the constants each had before they shared this code:
 :data:`REFINE_SETTINGS` (the ``ilqr`` refinement: μ ≤ 1e10, Armijo 1e-4, tol 1e-4) and
-:data:`MPC_LEGACY_SETTINGS` (the original ``mpc``: μ ≤ 1e8, plain decrease, no tol).
+:data:`MPC_LEGACY_SETTINGS` (the original ``mpc``: μ ≤ 1e8, plain decrease, no tol), and the new
+MPC's :data:`MPC_SETTINGS`.
+
+The backward pass runs in C (:mod:`.native`: compiled once per machine by gcc, loaded with
+ctypes) unless ``ILQRSettings.native`` is off or no compiler is found; :func:`backward_pass` is
+the NumPy reference, and the test suite holds the two equal to 1e-12. The legacy MPC keeps the
+NumPy pass, so that it still times the original algorithm.
 """
 from __future__ import annotations
 
@@ -32,6 +38,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.linalg import _umath_linalg
 
+from validate.controllers.native import backward_pass_c, library
 from validate.controllers.tracking import quadratic_cost
 
 # The kernels behind np.linalg.cholesky / np.linalg.solve, called directly: the same LAPACK
@@ -63,12 +70,15 @@ class ILQRSettings:
     tol: float | None = 1e-4
     #: μ increases within one iteration before it gives up (None: until ``mu_max``)
     retries: int | None = None
+    #: the backward pass in C (:mod:`.native`, the same arithmetic to rounding, 6–16× faster
+    #: on these sizes) when a C compiler is available; False: the NumPy reference below
+    native: bool = True
 
 
 #: the ``ilqr`` controller's offline refinement
 REFINE_SETTINGS = ILQRSettings()
 #: the receding-horizon solves of the original ``mpc`` (preset ``legacy``)
-MPC_LEGACY_SETTINGS = ILQRSettings(mu_max=1e8, armijo=None, tol=None)
+MPC_LEGACY_SETTINGS = ILQRSettings(mu_max=1e8, armijo=None, tol=None, native=False)
 #: the receding-horizon solves of the new ``mpc`` (preset ``default``): a short line search and
 #: an early give-up — the next re-plan comes 10 ms later, from a better warm start
 MPC_SETTINGS = ILQRSettings(mu_max=1e8, alphas=(1.0, 0.5, 0.25), armijo=None, tol=None, retries=1)
@@ -179,6 +189,7 @@ def solve(dynamics, problem: ILQRProblem, x0, X, U, J: float, G, iterations: int
     line search stops. Returns the best run found (the nominal itself when nothing was accepted)."""
     s = settings
     mu = s.mu_init if mu is None else mu
+    backward = backward_pass_c if s.native and library() is not None else backward_pass
     it, reason, history = 0, "iterations", [J]
     nroll = nlin = nback = 0
     for it in range(1, iterations + 1):
@@ -191,7 +202,7 @@ def solve(dynamics, problem: ILQRProblem, x0, X, U, J: float, G, iterations: int
         tries = 0
         while mu <= s.mu_max and (s.retries is None or tries <= s.retries):
             tries += 1
-            back = backward_pass(A, B, X, U, problem.Xr, problem.Ur, problem.Qk, problem.R, problem.Qf,
+            back = backward(A, B, X, U, problem.Xr, problem.Ur, problem.Qk, problem.R, problem.Qf,
                                  problem.xT, mu, problem.lo, problem.hi)
             nback += 1
             if back is None:

@@ -1,0 +1,245 @@
+/* Native kernels of the MPC (validate/controllers/native.py): the iLQR backward pass and the closed-loop rollout.
+ *
+ * 1. The iLQR backward pass of validate/controllers/ilqr_solver.py, in C.
+ *
+ * The same recursion, the same box-DDP active set and the same arithmetic as the NumPy
+ * reference (_backward_pass there); only the order of the floating-point sums differs (BLAS vs
+ * these loops), so the results agree to rounding. NumPy spends ~1 us per small-matrix call and
+ * a step needs ~25 of them; here a step of the planar hopper (nx = 10, nu = 2) is a few
+ * thousand flops.
+ *
+ * Arrays are C-contiguous doubles: A (T, nx, nx), B (T, nx, nu), X (T+1, nx), U (T, nu),
+ * Xr (>= T, nx), Ur (T, nu), Qk (T, nx, nx), R (nu, nu), Qf (nx, nx), xT (nx), lo, hi (nu).
+ * Outputs d (T, nu), G (T, nu, nx), dec[2] = (linear, quadratic) expected decrease.
+ * work: at least 4 nx nx + 2 nx nu + 4 nu nu + nu nx + 6 nx + 6 nu doubles.
+ * Returns 0, or 1 when a Q_uu (restricted to the free controls) is not positive definite.
+ */
+#include <math.h>
+#include <string.h>
+
+#define MAX_NU 16
+
+/* Cholesky in place of the n x n SPD matrix a (row-major, lower triangle): 0 or 1 if not PD. */
+static int cholesky(double *a, int n) {
+    for (int j = 0; j < n; ++j) {
+        double s = a[j * n + j];
+        for (int k = 0; k < j; ++k) s -= a[j * n + k] * a[j * n + k];
+        if (!(s > 0.0)) return 1; /* also NaN */
+        double l = sqrt(s);
+        a[j * n + j] = l;
+        for (int i = j + 1; i < n; ++i) {
+            double t = a[i * n + j];
+            for (int k = 0; k < j; ++k) t -= a[i * n + k] * a[j * n + k];
+            a[i * n + j] = t / l;
+        }
+    }
+    return 0;
+}
+
+/* Solve L L^T x = b for m right-hand sides b (n x m, row-major), in place. */
+static void chol_solve(const double *L, int n, double *b, int m) {
+    for (int c = 0; c < m; ++c) {
+        for (int i = 0; i < n; ++i) {
+            double t = b[i * m + c];
+            for (int k = 0; k < i; ++k) t -= L[i * n + k] * b[k * m + c];
+            b[i * m + c] = t / L[i * n + i];
+        }
+        for (int i = n - 1; i >= 0; --i) {
+            double t = b[i * m + c];
+            for (int k = i + 1; k < n; ++k) t -= L[k * n + i] * b[k * m + c];
+            b[i * m + c] = t / L[i * n + i];
+        }
+    }
+}
+
+int backward_pass(int T, int nx, int nu,
+                  const double *A, const double *B, const double *X, const double *U,
+                  const double *Xr, const double *Ur, const double *Qk, const double *R,
+                  const double *Qf, const double *xT, double mu, const double *lo, const double *hi,
+                  double *d, double *G, double *dec, double *work) {
+    if (nu > MAX_NU) return 2;
+    double *Vxx = work;               /* nx nx */
+    double *VA = Vxx + nx * nx;       /* nx nx: Vxx A */
+    double *Qxx = VA + nx * nx;       /* nx nx */
+    double *Vn = Qxx + nx * nx;       /* nx nx: next Vxx */
+    double *VB = Vn + nx * nx;        /* nx nu: Vxx B */
+    double *Qux = VB + nx * nu;       /* nu nx */
+    double *Quu = Qux + nu * nx;      /* nu nu */
+    double *H = Quu + nu * nu;        /* nu nu: factorised */
+    double *rhs = H + nu * nu;        /* nu (nx + 1) */
+    double *Vx = rhs + nu * (nx + 1); /* nx */
+    double *Qx = Vx + nx;             /* nx */
+    double *ex = Qx + nx;             /* nx */
+    double *Qu = ex + nx;             /* nu */
+    double *eu = Qu + nu;             /* nu */
+    double *QuuD = eu + nu;           /* nu: Quu d */
+    double *tmp = QuuD + nu;          /* nx */
+    int freeidx[MAX_NU];
+    double lin_dec = 0.0, quad_dec = 0.0;
+
+    /* Vx = Qf (x_T - xT), Vxx = Qf */
+    for (int i = 0; i < nx; ++i) ex[i] = X[T * nx + i] - xT[i];
+    for (int i = 0; i < nx; ++i) {
+        double s = 0.0;
+        for (int j = 0; j < nx; ++j) s += Qf[i * nx + j] * ex[j];
+        Vx[i] = s;
+    }
+    memcpy(Vxx, Qf, sizeof(double) * nx * nx);
+    memset(d, 0, sizeof(double) * T * nu);
+    memset(G, 0, sizeof(double) * T * nu * nx);
+
+    for (int k = T - 1; k >= 0; --k) {
+        const double *Ak = A + (size_t)k * nx * nx, *Bk = B + (size_t)k * nx * nu;
+        const double *Q = Qk + (size_t)k * nx * nx;
+        const double *xk = X + (size_t)k * nx, *uk = U + (size_t)k * nu;
+        double *dk = d + (size_t)k * nu, *Gk = G + (size_t)k * nu * nx;
+        for (int i = 0; i < nx; ++i) ex[i] = xk[i] - Xr[(size_t)k * nx + i];
+        for (int i = 0; i < nu; ++i) eu[i] = uk[i] - Ur[(size_t)k * nu + i];
+        /* Qx = Q ex + A^T Vx;  Qu = R eu + B^T Vx */
+        for (int i = 0; i < nx; ++i) {
+            double s = 0.0;
+            for (int j = 0; j < nx; ++j) s += Q[i * nx + j] * ex[j] + Ak[j * nx + i] * Vx[j];
+            Qx[i] = s;
+        }
+        for (int i = 0; i < nu; ++i) {
+            double s = 0.0;
+            for (int j = 0; j < nu; ++j) s += R[i * nu + j] * eu[j];
+            for (int j = 0; j < nx; ++j) s += Bk[j * nu + i] * Vx[j];
+            Qu[i] = s;
+        }
+        /* VA = Vxx A, VB = Vxx B */
+        for (int i = 0; i < nx; ++i) {
+            const double *vrow = Vxx + i * nx;
+            double *varow = VA + i * nx, *vbrow = VB + i * nu;
+            for (int j = 0; j < nx; ++j) varow[j] = 0.0;
+            for (int j = 0; j < nu; ++j) vbrow[j] = 0.0;
+            for (int l = 0; l < nx; ++l) {
+                double v = vrow[l];
+                const double *arow = Ak + l * nx, *brow = Bk + l * nu;
+                for (int j = 0; j < nx; ++j) varow[j] += v * arow[j];
+                for (int j = 0; j < nu; ++j) vbrow[j] += v * brow[j];
+            }
+        }
+        /* Qxx = Q + A^T VA;  Quu = R + B^T VB;  Qux = VB^T A */
+        for (int i = 0; i < nx * nx; ++i) Qxx[i] = Q[i];
+        for (int l = 0; l < nx; ++l) {
+            const double *arow = Ak + l * nx, *varow = VA + l * nx;
+            for (int i = 0; i < nx; ++i) {
+                double a = arow[i];
+                double *qrow = Qxx + i * nx;
+                for (int j = 0; j < nx; ++j) qrow[j] += a * varow[j];
+            }
+        }
+        for (int i = 0; i < nu; ++i)
+            for (int j = 0; j < nu; ++j) {
+                double s = R[i * nu + j];
+                for (int l = 0; l < nx; ++l) s += Bk[l * nu + i] * VB[l * nu + j];
+                Quu[i * nu + j] = s;
+            }
+        for (int i = 0; i < nu * nx; ++i) Qux[i] = 0.0;
+        for (int l = 0; l < nx; ++l) {
+            const double *arow = Ak + l * nx, *vbrow = VB + l * nu;
+            for (int i = 0; i < nu; ++i) {
+                double v = vbrow[i];
+                double *qrow = Qux + i * nx;
+                for (int j = 0; j < nx; ++j) qrow[j] += v * arow[j];
+            }
+        }
+        /* the free controls: all, or (box-DDP's active set on the nominal) those not at a
+         * bound that the unconstrained step -Qu would push further out */
+        int nf = 0;
+        for (int i = 0; i < nu; ++i) {
+            int at_hi = uk[i] >= hi[i] - 1e-9, at_lo = uk[i] <= lo[i] + 1e-9;
+            double step = -Qu[i];
+            int clamped = (at_hi && step > 0) || (at_lo && step < 0);
+            if (!clamped) freeidx[nf++] = i;
+        }
+        if (nf > 0) {
+            for (int a = 0; a < nf; ++a) {
+                for (int b = 0; b < nf; ++b) H[a * nf + b] = Quu[freeidx[a] * nu + freeidx[b]];
+                H[a * nf + a] += mu;
+            }
+            if (cholesky(H, nf)) return 1;
+            int m = nx + 1;
+            for (int a = 0; a < nf; ++a) {
+                rhs[a * m] = Qu[freeidx[a]];
+                for (int j = 0; j < nx; ++j) rhs[a * m + 1 + j] = Qux[freeidx[a] * nx + j];
+            }
+            chol_solve(H, nf, rhs, m);
+            for (int a = 0; a < nf; ++a) {
+                int i = freeidx[a];
+                dk[i] = -rhs[a * m];
+                for (int j = 0; j < nx; ++j) Gk[i * nx + j] = -rhs[a * m + 1 + j];
+            }
+        }
+        /* expected decrease; Vx = Qx + G^T Quu d + G^T Qu + Qux^T d */
+        for (int i = 0; i < nu; ++i) {
+            double s = 0.0;
+            for (int j = 0; j < nu; ++j) s += Quu[i * nu + j] * dk[j];
+            QuuD[i] = s;
+        }
+        double l1 = 0.0, l2 = 0.0;
+        for (int i = 0; i < nu; ++i) {
+            l1 += dk[i] * Qu[i];
+            l2 += dk[i] * QuuD[i];
+        }
+        lin_dec += l1;
+        quad_dec += 0.5 * l2;
+        for (int j = 0; j < nx; ++j) {
+            double s = Qx[j];
+            for (int i = 0; i < nu; ++i)
+                s += Gk[i * nx + j] * (QuuD[i] + Qu[i]) + Qux[i * nx + j] * dk[i];
+            Vx[j] = s;
+        }
+        /* Vxx = Qxx + G^T Quu G + G^T Qux + Qux^T G, symmetrised.
+         * W = Quu G + Qux (nu x nx) gives G^T W + Qux^T G. */
+        for (int i = 0; i < nu; ++i)
+            for (int j = 0; j < nx; ++j) {
+                double s = Qux[i * nx + j];
+                for (int l = 0; l < nu; ++l) s += Quu[i * nu + l] * Gk[l * nx + j];
+                rhs[i * nx + j] = s; /* W, reusing rhs */
+            }
+        for (int r = 0; r < nx; ++r) {
+            for (int c = 0; c < nx; ++c) {
+                double s = Qxx[r * nx + c];
+                for (int i = 0; i < nu; ++i) s += Gk[i * nx + r] * rhs[i * nx + c] + Qux[i * nx + r] * Gk[i * nx + c];
+                Vn[r * nx + c] = s;
+            }
+        }
+        for (int r = 0; r < nx; ++r)
+            for (int c = 0; c < nx; ++c) Vxx[r * nx + c] = 0.5 * (Vn[r * nx + c] + Vn[c * nx + r]);
+        (void)tmp;
+    }
+    dec[0] = lin_dec;
+    dec[1] = quad_dec;
+    return 0;
+}
+
+/* The closed-loop rollout of validate/controllers/dynamics.py (DirectDynamics.rollout) on a
+ * MuJoCo-contact variant: u_k = c_k + G_k x_k, then one mj_step, x_{k+1} = (qpos, qvel).
+ * mj_step is MuJoCo's own, called through the pointer `step` (libmujoco, already loaded by the
+ * bindings), on the model and data of the caller's MjModel / MjData; qpos, qvel and ctrl are
+ * that MjData's arrays. c (T, nu), G (T, nu, nx), X (T+1, nx) with X[0] set, U (T, nu);
+ * nx = nq + nv. MuJoCo clamps ctrl to ctrlrange itself; the caller clips U and checks
+ * warnings and finiteness afterwards. */
+typedef void (*mj_step_fn)(const void *m, void *d);
+
+void rollout(mj_step_fn step, const void *m, void *d, double *qpos, double *qvel, double *ctrl,
+             int nq, int nv, int nu, int T, const double *c, const double *G, double *X, double *U) {
+    int nx = nq + nv;
+    for (int k = 0; k < T; ++k) {
+        const double *xk = X + (size_t)k * nx, *Gk = G + (size_t)k * nu * nx;
+        double *uk = U + (size_t)k * nu;
+        for (int i = 0; i < nu; ++i) {
+            double s = 0.0; /* G_k x_k first, then + c_k: the NumPy loop's order */
+            for (int j = 0; j < nx; ++j) s += Gk[i * nx + j] * xk[j];
+            s = c[(size_t)k * nu + i] + s;
+            uk[i] = s;
+            ctrl[i] = s;
+        }
+        step(m, d);
+        double *xn = X + (size_t)(k + 1) * nx;
+        memcpy(xn, qpos, sizeof(double) * nq);
+        memcpy(xn + nq, qvel, sizeof(double) * nv);
+    }
+}
