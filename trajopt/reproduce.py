@@ -1,8 +1,10 @@
 """The report's Results chapter as one grid: robot × contact model × scheme.
 
 ``python -m trajopt reproduce --out results/`` solves every cell (3 robots × 3 contact
-models × 4 schemes = 36), warm-starting each hard-contact cell from the soft plan of the
-same robot and scheme when that one solved, and writes
+models × 4 schemes = 36) as ``python -m trajopt solve`` and the study do: a hard-contact cell
+starts from ``solve``'s own soft start (the same robot and scheme with the soft model and a
+free end), not from the soft cell's plan, which ends at rest (from that plan the slow step-up
+test's hard plan converged 8.2 cm short of its goal). It writes
 
 * ``reproduce.csv`` and ``reproduce.md``: status, iterations, solve time, goal error,
   max defect, max complementarity violation per cell;
@@ -53,8 +55,8 @@ def csv_text(rows: list[dict]) -> str:
 
 def run_grid(out: Path, robots, contacts, schemes, max_wall_time: float = 300.0, plots: bool = True,
              verbose: bool = True, workers: int | None = None, address: str | None = None) -> list[dict]:
-    """Solve every cell as a Ray task (a hard cell depends on the soft cell of its robot and
-    scheme, whose plan warm-starts it); returns the rows (also written under ``out``)."""
+    """Solve every cell as a Ray task (each independent: a hard cell makes its own soft start);
+    returns the rows (also written under ``out``)."""
     from assets.engine import TaskRunner, ray_session, remote
     from trajopt.cells import solve_cell
     from trajopt.plots import plot_plan
@@ -70,15 +72,11 @@ def run_grid(out: Path, robots, contacts, schemes, max_wall_time: float = 300.0,
             spec = get_task(robot)
             for scheme in schemes:
                 nodes = spec.nodes * get_scheme(scheme).default_node_factor
-                soft_ref = None
                 for contact in sorted(contacts, key=lambda c: c != "soft"):
                     inputs = {"robot": robot, "contact": contact, "scheme": scheme, "nodes": nodes,
                               "max_wall_time_s": max_wall_time}
-                    warm = soft_ref if contact != "soft" else None
-                    ref = runner.submit(task, inputs, warm, label=(robot, contact, scheme, nodes, warm is not None),
-                                        name=f"{robot} {contact}/{scheme}")
-                    if contact == "soft":
-                        soft_ref = ref
+                    runner.submit(task, inputs, None, label=(robot, contact, scheme, nodes, contact != "soft"),
+                                  name=f"{robot} {contact}/{scheme}")
         for (robot, contact, scheme, nodes, warm), result, error in runner.finished():
             m = result["metrics"] if result else {"success": False, "status": error, "iterations": 0}
             plan_path = None
@@ -90,7 +88,7 @@ def run_grid(out: Path, robots, contacts, schemes, max_wall_time: float = 300.0,
             rows[(robot, contact, scheme)] = {
                 "robot": robot, "task": get_task(robot).name, "contact": contact, "scheme": scheme, "nodes": nodes,
                 **{k: m.get(k) for k in COLUMNS if k in m}, "plan": str(plan_path) if plan_path else "",
-                "warm_start": "soft" if warm else "none"}
+                "warm_start": "soft start" if warm else "none"}
             done = sorted(rows.values(), key=lambda r: order[(r["robot"], r["contact"], r["scheme"])])
             write_text(out / "reproduce.csv", csv_text(done))
             write_text(out / "reproduce.md", markdown_table(done))
