@@ -12,6 +12,9 @@ or stopped for leaving the plan, what the run under the *other* rule would have 
 
 * ``success`` / ``final_goal_error_m`` / ``stop_reason`` / ``t_end_s``: the replay as run;
 * ``full_*``: the run without the ``base_error`` stop (only falls, NaN and MuJoCo warnings stop);
+* ``perturbed``: with ``--seeds K``, the same replay from K starts perturbed by
+  ``--start-noise`` (default 1e-9 m, rad, m/s, rad/s: rounding level) — a success that does not
+  survive a 1e-9 perturbation is chance (MPC through contact is chaotic in its inputs);
 * ``cli_base_error_*``: the run truncated where the base first left the plan by 0.25 m
   (``time_to_divergence_s``), i.e. what the old CLI rule reports. (MPC is causal and
   deterministic, so the truncated full run *is* the stopped run.)
@@ -34,14 +37,15 @@ ROBOTS = ("planar_hopper", "hopper3d", "biped")
 VARIANTS = ("mujoco", "mujoco_stiff", "mujoco_soft", "mujoco_elliptic", "smooth", "spring_damper")
 
 
-def _one(plan, variant, options):
+def _one(plan, variant, options, start_noise=0.0, seed=0):
     import numpy as np
 
     from assets.tasks import get_task
     from validate.replay import replay
 
     t0 = time.perf_counter()
-    res = replay(plan, "mpc", variant, controller_options=options, stop_on_divergence=False)
+    extra = {"start_noise": start_noise, "seed": seed} if start_noise else {}
+    res = replay(plan, "mpc", variant, controller_options=options, stop_on_divergence=False, **extra)
     wall = time.perf_counter() - t0
     m = res.metrics
     info = res.info.get("controller", {})
@@ -74,11 +78,17 @@ def cmd_run(args) -> int:
         plan = Trajectory.load(Path(args.plans) / f"{robot}.npz")
         for variant in args.sim_contacts.split(","):
             row = {"robot": robot, "sim_contact": variant, **_one(plan, variant, options)}
+            # the same replay from starts perturbed by start_noise (rounding-level: outcomes that
+            # flip under it are chance, not the controller)
+            row["perturbed"] = [_one(plan, variant, options, args.start_noise, seed) for seed in range(1, args.seeds + 1)]
             rows.append(row)
+            again = "".join("+" if r["full_success"] else "-" for r in row["perturbed"])
             print(f"{robot:14s} {variant:16s} full: ok={row['full_success']!s:5s} err={row['full_final_goal_error_m']:.3f} "
                   f"stop={row['full_stop_reason']}  base_error rule: ok={row['cli_base_error_success']!s:5s} "
-                  f"err={row['cli_base_error_final_goal_error_m']:.3f}  wall {row['wall_s']:.1f} s", flush=True)
-    out = {"label": args.label, "options": options, "load_average": os.getloadavg(), "rows": rows}
+                  f"err={row['cli_base_error_final_goal_error_m']:.3f}  perturbed {again or '-'}  wall {row['wall_s']:.1f} s",
+                  flush=True)
+    out = {"label": args.label, "options": options, "load_average": os.getloadavg(),
+           "start_noise": args.start_noise, "seeds": args.seeds, "rows": rows}
     if args.out:
         from assets.outputs import write_json
 
@@ -128,6 +138,9 @@ def main(argv=None) -> int:
     r.add_argument("--robots", default=",".join(ROBOTS))
     r.add_argument("--sim-contacts", default=",".join(VARIANTS))
     r.add_argument("--out", default=None)
+    r.add_argument("--seeds", type=int, default=0, help="also replay from this many perturbed starts")
+    r.add_argument("--start-noise", type=float, default=1e-9,
+                   help="std of the start perturbation, m / rad and m/s / rad/s (default 1e-9)")
     c = sub.add_parser("compare")
     c.add_argument("old")
     c.add_argument("new")

@@ -41,16 +41,25 @@ def quality(runs: list[dict], measured: str) -> dict:
         cells = []
         for label, table in zip(labels, keyed):
             row = table[key]
-            cells.append(f"{'✓' if row['full_success'] else '✗'} {row['full_final_goal_error_m']:.3f}")
+            again = row.get("perturbed") or []
+            tail = f" ({sum(bool(r['full_success']) for r in again)}/{len(again)})" if again else ""
+            cells.append(f"{'✓' if row['full_success'] else '✗'} {row['full_final_goal_error_m']:.3f}{tail}")
             at_rest.setdefault(label, {}).setdefault(key[0], 0)
             at_rest[label][key[0]] += bool(row["full_success"])
         rows.append([key[0], key[1], *cells])
-    totals = []
-    within = []
-    for label, table in zip(labels, keyed):
+    totals, within, chance = [], [], []
+    for label, table, run in zip(labels, keyed, runs):
         errs = [row["full_final_goal_error_m"] for row in table.values()]
         ok = sum(bool(row["full_success"]) for row in table.values())
-        totals.append(f"{ok}/{len(errs)}, {1e3 * statistics.median(errs):.1f} mm")
+        again = [r for row in table.values() for r in row.get("perturbed") or []]
+        rate = ""
+        if again:
+            every = [bool(row["full_success"]) for row in table.values()] + [bool(r["full_success"]) for r in again]
+            rate = f"; {sum(every) / (len(every) / len(errs)):.1f}/18 over {len(every) // len(errs)} starts"
+            flips = sum(len({bool(row["full_success"]), *(bool(r["full_success"]) for r in row["perturbed"])}) > 1
+                        for row in table.values())
+            chance.append(f"{label} {flips} of 18 (start noise {run.get('start_noise')})")
+        totals.append(f"{ok}/{len(errs)}, {1e3 * statistics.median(errs):.1f} mm{rate}")
         within.append(f"{label} {sum(e <= 0.05 for e in errs)}")
     rows.append(["all", "successes / median final error", *totals])
     rest = "; ".join(f"{robot}: " + ", ".join(f"{label} {at_rest[label][robot]}" for label in labels) + " of 6"
@@ -59,7 +68,11 @@ def quality(runs: list[dict], measured: str) -> dict:
                      "and final goal error (m), per preset",
             "source": _source("python -m benchmarks.mpc_quality run --plans DIR --label P --options "
                               "'{\"preset\": \"P\"}' (the MPC replay's default stop rule: a fall)", measured),
-            "notes": f"Within 5 cm: {', '.join(within)} of 18. At rest per robot: {rest}.",
+            "notes": f"Within 5 cm: {', '.join(within)} of 18. At rest per robot: {rest}."
+                     + (f" In brackets: successes of the same replay from starts perturbed by N(0, σ²) in every "
+                        f"qpos and qvel entry (benchmarks.mpc_quality --seeds); the last row's mean is over all "
+                        f"starts. Replays whose outcome flips under the perturbation: {', '.join(chance)}."
+                        if chance else ""),
             "columns": ["robot", "variant", *labels], "rows": rows}
 
 

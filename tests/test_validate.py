@@ -91,6 +91,17 @@ def test_replaying_a_recorded_mujoco_trajectory_is_exact(tmp_path, variant):
     assert res.metrics["time_to_divergence_s"] is None and res.metrics["mujoco_warnings"] == 0
 
 
+def test_start_noise_moves_only_the_start_and_is_seeded(plan_default):
+    """``replay(start_noise=σ, seed=s)`` starts σ·N(0, 1) away from the plan's first state in
+    every qpos and qvel entry: below 10σ at t_0, the same for the same seed, another for
+    another seed; a negative σ is refused."""
+    q0 = replay(plan_default, "open_loop", "mujoco").sim_trajectory.q[0]
+    a, b, c = (replay(plan_default, "open_loop", "mujoco", start_noise=1e-9, seed=s).sim_trajectory.q[0] for s in (1, 1, 2))
+    assert 0 < np.abs(a - q0).max() < 1e-8 and np.array_equal(a, b) and not np.array_equal(a, c)
+    with pytest.raises(ReplayError, match="start noise"):
+        replay(plan_default, "open_loop", "mujoco", start_noise=-1.0)
+
+
 def test_own_finite_difference_equals_mjd_transitionFD(plan_default):
     env = make_env("planar_hopper", "mujoco")
     for k in (0, 15, 30, 59):  # flight, landing, stance

@@ -102,15 +102,23 @@ def prepare_controller(ctrl, plan: Trajectory, env):
     return n, t, X_ref, time.perf_counter() - t0
 
 
-def start_at_plan(env, plan: Trajectory) -> None:
-    """Put ``env`` at the plan's first state (after a deterministic reset)."""
+def start_at_plan(env, plan: Trajectory, start_noise: float = 0.0, seed: int = 0) -> None:
+    """Put ``env`` at the plan's first state (after a deterministic reset); ``start_noise`` > 0
+    adds ``start_noise`` × N(0, 1) (generator ``seed``) to every qpos and qvel entry (m or rad,
+    m/s or rad/s): the same replay from a start that differs below any physical meaning, to
+    measure how much an outcome depends on rounding-level differences."""
     env.reset(seed=0)
-    env.set_state(plan.q[0], plan.v[0])
+    q, v = plan.q[0], plan.v[0]
+    if start_noise:
+        rng = np.random.default_rng(seed)
+        q, v = q + start_noise * rng.standard_normal(q.shape), v + start_noise * rng.standard_normal(v.shape)
+    env.set_state(q, v)
 
 
 def replay(plan: Trajectory, controller: str = "open_loop", sim_contact: str = "mujoco",
            controller_options: dict | None = None, divergence_threshold_m: float = M.DIVERGENCE_THRESHOLD_M,
-           stop_on_divergence: bool | None = None, env=None, plan_name: str | None = None) -> ReplayResult:
+           stop_on_divergence: bool | None = None, env=None, plan_name: str | None = None,
+           start_noise: float = 0.0, seed: int = 0) -> ReplayResult:
     """Run ``plan`` under ``controller`` in simulator variant ``sim_contact``.
 
     Args:
@@ -124,6 +132,7 @@ def replay(plan: Trajectory, controller: str = "open_loop", sim_contact: str = "
             that follow the plan stop there, ``mpc`` (re-plans to the goal) only when it falls.
         env: an environment from :func:`validate.sim.make_env` to reuse (same robot, variant).
         plan_name: what the metrics' ``plan`` entry says (e.g. the plan's file name).
+        start_noise, seed: perturb the start state (:func:`start_at_plan`; 0: the plan's own).
     """
     robot = check_plan(plan)
     if controller not in CONTROLLERS:
@@ -145,7 +154,9 @@ def replay(plan: Trajectory, controller: str = "open_loop", sim_contact: str = "
     dt = env.dt
     n, t, X_ref, prepare_s = prepare_controller(ctrl, plan, env)
     base = M.kinematics(robot).base_dofs
-    start_at_plan(env, plan)
+    if not (math.isfinite(start_noise) and start_noise >= 0):
+        raise ReplayError(f"start noise must be a non-negative number, got {start_noise!r}")
+    start_at_plan(env, plan, start_noise, seed)
     if stop_on_divergence is None:
         rules = ctrl.stop_rules(divergence_threshold_m)
     else:
