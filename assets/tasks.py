@@ -189,7 +189,12 @@ _HOPPER3D = Task(
     q_stand=(0.0, 0.0, _HOPPER_LEG - 0.002, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0),
     goal=(0.5, 0.5), goal_dofs=(0, 1), height_dof=2,
     default_height=0.25, foot_clearance_at_zero=-_HOPPER_LEG,
-    duration=2.0, nodes=50,
+    # 80 nodes (25 ms), not 50 (41 ms). Measured (HS soft, 2026-12-18): at 50 nodes IPOPT took
+    # 717 iterations to a poor optimum (cost 8.2) whose "rest" is the apex of a last small hop
+    # (foot 4.4 cm up one node before t_f, base rising at 0.45 m/s), so MPC stood in 1-2 of 6
+    # variants; at 64 / 80 / 100 nodes it took 251 / 249 / 332 iterations to cost 3.1 / 3.1 / 3.2,
+    # and the 80-node plan stands still over its last nodes (MPC at rest in 5 of 6; 64: 1, 100: 4)
+    duration=2.0, nodes=80,
     q_weight=(10.0, 10.0, 10.0, 2.0, 2.0, 2.0, 0.2, 0.2, 0.2, 0.2),
     v_weight=(0.2, 0.2, 0.2, 0.05, 0.05, 0.05, 0.01, 0.01, 0.01, 0.01),
     goal_range=(-1.5, 1.5),

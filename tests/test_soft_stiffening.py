@@ -80,17 +80,20 @@ def test_bounded_soft_plan_sinks_at_most_its_bound():
 
 @pytest.mark.slow
 def test_stiffened_bounded_3d_hop_sinks_less_than_a_centimetre():
-    """The 3D hopper's soft hop sinks 9.6 cm on its interpolant with the MJCF's ground. With
-    --stiffen --max-penetration 0.005 the bound tightens with the stiffness (8, 4, 2, 1 × 5 mm);
-    the softest stage cannot stop its landing within 4 cm (measured: infeasible), so that stage
-    is re-solved unbounded, and the final plan is within 1 cm of the ground everywhere on its
-    interpolant (measured 5.0 mm). Those stages solve the free end; the rest continuation's
-    stage (the last node a static equilibrium) keeps the final bound."""
+    """The 3D hopper's soft hop at 50 nodes (the task's default until 2026-12-18; 80 now) sinks
+    9.6 cm on its interpolant with the MJCF's ground. With --stiffen --max-penetration 0.005
+    the bound tightens with the stiffness (8, 4, 2, 1 × 5 mm); at 50 nodes the softest stage
+    cannot stop its landing within 4 cm (measured: infeasible), so that stage is re-solved
+    unbounded — the path this test exists for (at 80 nodes the first stage is feasible) — and
+    the final plan is within 1 cm of the ground everywhere on its interpolant (measured
+    5.0 mm). Those stages solve the free end; the rest continuation's stage (the last node a
+    static equilibrium) keeps the final bound."""
     from trajopt.audit import audit
     from trajopt.problem import Problem
     from trajopt.solve import STIFFNESS_SCHEDULE, solve
 
-    result = solve(Problem.for_task("hopper3d"), stiffness_schedule=STIFFNESS_SCHEDULE, max_penetration=0.005)
+    result = solve(Problem.for_task("hopper3d", nodes=50), stiffness_schedule=STIFFNESS_SCHEDULE,
+                   max_penetration=0.005)
     assert result.success, result.failure
     first, retry = result.stages[0], result.stages[1]
     assert not first["success"] and first["max_penetration_m"] == pytest.approx(0.04)
