@@ -62,8 +62,15 @@ def quality(runs: list[dict], measured: str) -> dict:
         totals.append(f"{ok}/{len(errs)}, {1e3 * statistics.median(errs):.1f} mm{rate}")
         within.append(f"{label} {sum(e <= 0.05 for e in errs)}")
     rows.append(["all", "successes / median final error", *totals])
-    rest = "; ".join(f"{robot}: " + ", ".join(f"{label} {at_rest[label][robot]}" for label in labels) + " of 6"
-                     for robot in at_rest[labels[0]])
+    def mean_at_rest(table, robot):  # over the plan's start and the perturbed ones
+        rows_ = [row for (r, _), row in table.items() if r == robot]
+        runs_ = [[row["full_success"]] + [p["full_success"] for p in row.get("perturbed") or []] for row in rows_]
+        return sum(sum(map(bool, x)) / len(x) for x in runs_)
+
+    rest = "; ".join(f"{robot}: " + ", ".join(
+        f"{label} {at_rest[label][robot]}" + (f" (mean {mean_at_rest(table, robot):.1f})"
+                                              if any(row.get("perturbed") for row in table.values()) else "")
+        for label, table in zip(labels, keyed)) + " of 6" for robot in at_rest[labels[0]])
     return {"title": "MPC on the 18 replays of the task-default plans: success (within 5 cm, standing at t_f) "
                      "and final goal error (m), per preset",
             "source": _source("python -m benchmarks.mpc_quality run --plans DIR --label P --options "

@@ -31,21 +31,25 @@ Settings. Every constant is in one :class:`MPCSettings`; ``preset`` picks a name
   solution's own prediction when the measured state is within ``prediction_tol`` = 1e-3
   tolerances of it (it is the same simulator), so only the new tail is simulated; the solver
   constants :data:`.ilqr_solver.MPC_SETTINGS` (α ∈ {1, ½, ¼}, one μ increase per iteration, then
-  the warm start is kept — the next re-plan is 10 ms away).
+  the warm start is kept — the next re-plan is 10 ms away); Jacobians by forward differences
+  (``fd_centred=False``: nx + nu + 1 steps instead of 2 (nx + nu); over the 18 replays from
+  five starts each 12.6 successes of 18 against 13.4 with centred ones, a difference within
+  the replays' chance, and median final error 8.7 against 10.1 mm; docs/results
+  ``mpc_quality``). Its backward pass and (on the MuJoCo variants) its rollout loop run in C
+  (:mod:`.native`). Speeds: docs/results ``mpc_speed``.
 * ``legacy`` — the original algorithm, kept to time the new one against it in one run
   (``benchmarks.bench_replay --mpc-presets legacy,default``): rollouts as env steps through
-  :func:`validate.rollout.simulate`, every step re-linearised every iteration, the solver
-  constants of :data:`.ilqr_solver.MPC_LEGACY_SETTINGS` (α down to 1/64, μ ≤ 1e8, plain decrease).
+  :func:`validate.rollout.simulate`, every step re-linearised every iteration by centred
+  differences, the NumPy backward pass, the solver constants of
+  :data:`.ilqr_solver.MPC_LEGACY_SETTINGS` (α down to 1/64, μ ≤ 1e8, plain decrease).
 * ``fast`` — ``default`` on a coarser model: on the MuJoCo-contact variants one model step is
   ``model_steps`` = 5 simulation steps (10 ms; the 0.3-s horizon is 30 steps, re-planned every
-  model step), and the linearisation uses forward differences (``fd_centred=False``: half the
-  steps). Measured on the task-default plans (docs/results: ``mpc_speed``, ``mpc_quality``):
-  faster than real time under ``mujoco`` (1.9–2.3× at load 2, 9–19× ``legacy`` in the same
-  run; ``default`` 0.42–0.53×) but 8 of 18 successes against 11 for ``default``, a worse
-  median final error (9.6 mm against 3.4 mm) and a biped that falls under ``mujoco_stiff``,
-  whose 5-ms contact time constant the 10-ms model cannot represent. Not the default for that
-  reason; the external-force variants gain only the forward differences (``smooth``
-  0.07–0.31× → 0.12–0.41×).
+  model step). Measured on the task-default plans: 2.4–4.1× real time under ``mujoco`` but
+  8.4 successes of 18 over five starts against ``default``'s 12.6, and a biped that falls
+  under ``mujoco_stiff``, whose 5-ms contact time constant the 10-ms model cannot represent.
+  Not the default for that reason. A 4-ms model (``model_steps=2``, ``replan=4``) was measured
+  too: 9 of 18 against 11 on the same (50-node 3D) plans, the biped falling under
+  ``mujoco_stiff`` again.
 
 Tried and left off by default (single runs on the planar hopper during development, on a
 loaded machine; not in docs/results): re-planning every 10 steps (half the solves; ``mujoco_elliptic`` then falls), a looser
@@ -159,7 +163,8 @@ class MPCSettings:
 #: named settings: ``legacy`` the original MPC, ``default`` the fast one (module docstring)
 PRESETS: dict[str, MPCSettings] = {
     "legacy": MPCSettings(),
-    "default": MPCSettings(dynamics="direct", relinearize_tol=0.1, prediction_tol=1e-3, solver=MPC_SETTINGS),
+    "default": MPCSettings(dynamics="direct", relinearize_tol=0.1, prediction_tol=1e-3, solver=MPC_SETTINGS,
+                           fd_centred=False),
     "fast": MPCSettings(dynamics="direct", relinearize_tol=0.1, prediction_tol=1e-3, solver=MPC_SETTINGS,
                         model_steps=5, fd_centred=False),
 }
