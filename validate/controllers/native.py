@@ -44,6 +44,9 @@ def _compile() -> ctypes.CDLL | None:
     if shutil.which(cc) is None:
         _status = f"no C compiler ({cc!r} not found): the NumPy backward pass is used"
         return None
+    if not SOURCE.exists():
+        _status = f"the C source {SOURCE.name} is not installed: the NumPy backward pass is used"
+        return None
     src = SOURCE.read_bytes()
     tag = hashlib.sha256(src + " ".join((cc,) + FLAGS).encode()).hexdigest()[:16]
     out = cache_dir() / f"native_{tag}.so"
@@ -61,7 +64,11 @@ def _compile() -> ctypes.CDLL | None:
         finally:
             if os.path.exists(tmp):
                 os.unlink(tmp)
-    lib = ctypes.CDLL(str(out))
+    try:
+        lib = ctypes.CDLL(str(out))
+    except OSError as exc:  # e.g. a cache written by another architecture
+        _status = f"cannot load {out}: {exc}"
+        return None
     p = ctypes.POINTER(ctypes.c_double)
     lib.backward_pass.restype = ctypes.c_int
     lib.backward_pass.argtypes = [ctypes.c_int] * 3 + [p] * 10 + [ctypes.c_double] + [p] * 6
