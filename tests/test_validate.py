@@ -224,7 +224,8 @@ def test_tvlqr_alone_does_not_reach_the_goal_under_mujoco(plan_fine):
 def test_mpc_brings_the_default_plan_to_its_goal_under_mujoco(plan_default):
     """The issue's bar: under ``mujoco`` (the MJCF's own contact) the task-default plan (60 nodes,
     soft contact with dissipation, Hermite-Simpson) tracked by MPC ends within 5 cm of the goal,
-    standing (measured: 9 mm, base RMSE 44 mm against the plan), where open loop falls at
+    standing (measured: 7 mm, base RMSE 36 mm against the plan, with the default preset's
+    forward differences; 9 mm and 44 mm with centred ones), where open loop falls at
     0.82 s (forward, 3.8 cm from the goal: its error at the fall says little) and TVLQR ends
     0.31 m off."""
     mpc = replay(plan_default, "mpc", "mujoco", stop_on_divergence=False)
