@@ -44,6 +44,7 @@ def _one(plan, variant, options, start_noise=0.0, seed=0):
     from validate.replay import replay
 
     t0 = time.perf_counter()
+    # only when perturbed: an older checkout's replay has no start_noise (module docstring)
     extra = {"start_noise": start_noise, "seed": seed} if start_noise else {}
     res = replay(plan, "mpc", variant, controller_options=options, stop_on_divergence=False, **extra)
     wall = time.perf_counter() - t0

@@ -33,6 +33,11 @@ def _source(command: str, measured: str) -> dict:
             "versions": versions_line(environment()) + " (requirements/lock.txt)"}
 
 
+def _outcomes(row: dict) -> list[bool]:
+    """Success from the plan's start, then from each perturbed start (mpc_quality --seeds)."""
+    return [bool(row["full_success"])] + [bool(r["full_success"]) for r in row.get("perturbed") or []]
+
+
 def quality(runs: list[dict], measured: str) -> dict:
     labels = [r["label"] for r in runs]
     keyed = [{(row["robot"], row["sim_contact"]): row for row in r["rows"]} for r in runs]
@@ -41,8 +46,8 @@ def quality(runs: list[dict], measured: str) -> dict:
         cells = []
         for label, table in zip(labels, keyed):
             row = table[key]
-            again = row.get("perturbed") or []
-            tail = f" ({sum(bool(r['full_success']) for r in again)}/{len(again)})" if again else ""
+            again = _outcomes(row)[1:]
+            tail = f" ({sum(again)}/{len(again)})" if again else ""
             cells.append(f"{'✓' if row['full_success'] else '✗'} {row['full_final_goal_error_m']:.3f}{tail}")
             at_rest.setdefault(label, {}).setdefault(key[0], 0)
             at_rest[label][key[0]] += bool(row["full_success"])
@@ -51,21 +56,18 @@ def quality(runs: list[dict], measured: str) -> dict:
     for label, table, run in zip(labels, keyed, runs):
         errs = [row["full_final_goal_error_m"] for row in table.values()]
         ok = sum(bool(row["full_success"]) for row in table.values())
-        again = [r for row in table.values() for r in row.get("perturbed") or []]
+        outcomes = [_outcomes(row) for row in table.values()]
         rate = ""
-        if again:
-            every = [bool(row["full_success"]) for row in table.values()] + [bool(r["full_success"]) for r in again]
-            rate = f"; {sum(every) / (len(every) / len(errs)):.1f}/18 over {len(every) // len(errs)} starts"
-            flips = sum(len({bool(row["full_success"]), *(bool(r["full_success"]) for r in row["perturbed"])}) > 1
-                        for row in table.values())
+        if len(outcomes[0]) > 1:
+            starts = len(outcomes[0])
+            rate = f"; {sum(map(sum, outcomes)) / starts:.1f}/18 over {starts} starts"
+            flips = sum(len(set(o)) > 1 for o in outcomes)
             chance.append(f"{label} {flips} of 18 (start noise {run.get('start_noise')})")
         totals.append(f"{ok}/{len(errs)}, {1e3 * statistics.median(errs):.1f} mm{rate}")
         within.append(f"{label} {sum(e <= 0.05 for e in errs)}")
     rows.append(["all", "successes / median final error", *totals])
     def mean_at_rest(table, robot):  # over the plan's start and the perturbed ones
-        rows_ = [row for (r, _), row in table.items() if r == robot]
-        runs_ = [[row["full_success"]] + [p["full_success"] for p in row.get("perturbed") or []] for row in rows_]
-        return sum(sum(map(bool, x)) / len(x) for x in runs_)
+        return sum(sum(o) / len(o) for o in (_outcomes(row) for (r, _), row in table.items() if r == robot))
 
     rest = "; ".join(f"{robot}: " + ", ".join(
         f"{label} {at_rest[label][robot]}" + (f" (mean {mean_at_rest(table, robot):.1f})"

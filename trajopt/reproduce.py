@@ -75,9 +75,8 @@ def run_grid(out: Path, robots, contacts, schemes, max_wall_time: float = 300.0,
                 for contact in sorted(contacts, key=lambda c: c != "soft"):
                     inputs = {"robot": robot, "contact": contact, "scheme": scheme, "nodes": nodes,
                               "max_wall_time_s": max_wall_time}
-                    runner.submit(task, inputs, None, label=(robot, contact, scheme, nodes, contact != "soft"),
-                                  name=f"{robot} {contact}/{scheme}")
-        for (robot, contact, scheme, nodes, warm), result, error in runner.finished():
+                    runner.submit(task, inputs, label=(robot, contact, scheme, nodes), name=f"{robot} {contact}/{scheme}")
+        for (robot, contact, scheme, nodes), result, error in runner.finished():
             m = result["metrics"] if result else {"success": False, "status": error, "iterations": 0}
             plan_path = None
             if result and result["plan_bytes"]:
@@ -88,7 +87,7 @@ def run_grid(out: Path, robots, contacts, schemes, max_wall_time: float = 300.0,
             rows[(robot, contact, scheme)] = {
                 "robot": robot, "task": get_task(robot).name, "contact": contact, "scheme": scheme, "nodes": nodes,
                 **{k: m.get(k) for k in COLUMNS if k in m}, "plan": str(plan_path) if plan_path else "",
-                "warm_start": "soft start" if warm else "none"}
+                "warm_start": "none" if contact == "soft" else "soft start"}
             done = sorted(rows.values(), key=lambda r: order[(r["robot"], r["contact"], r["scheme"])])
             write_text(out / "reproduce.csv", csv_text(done))
             write_text(out / "reproduce.md", markdown_table(done))

@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from validate.controllers.lqr import linearize_along
-from validate.controllers.native import rollout_c
+from validate.controllers.native import NativeRollout
 from validate.rollout import StopRules, simulate
 from validate.sim import FD_EPS, Linearizer
 
@@ -72,8 +72,6 @@ class DirectDynamics:
                  relinearize_tol: float | None = None, centred: bool = True, native: bool = True):
         import mujoco
 
-        from validate.controllers.native import library, mj_step_pointer
-
         self._mj = mujoco
         self.env = env
         self.m = env.model
@@ -92,9 +90,10 @@ class DirectDynamics:
         self._spec = mujoco.mjtState.mjSTATE_PHYSICS
         #: the MuJoCo-variant rollout loop in C (same steps, u_k to rounding) when the kernels
         #: compiled and libmujoco's mj_step was found; the Python loop otherwise
-        self.native = bool(native and not self.external and library() is not None and mj_step_pointer() is not None)
-        if self.m.nq + self.m.nv != mujoco.mj_stateSize(self.m, self._spec):
-            self.native = False  # the C loop writes (qpos, qvel) only
+        # (the C loop writes (qpos, qvel) only: not with activations or other physics state)
+        self.native = bool(native and not self.external and NativeRollout.available()
+                           and self.m.nq + self.m.nv == mujoco.mj_stateSize(self.m, self._spec))
+        self._rollout_c = NativeRollout(self.m, self.d) if self.native else None
         self._warnings = [self.d.warning[i] for i in range(len(self.d.warning))]
         self.offset = 0
         self.tol = relinearize_tol
@@ -134,7 +133,7 @@ class DirectDynamics:
                     step2(m, dd)
                 get_state(m, dd, X[k + 1], spec)
         elif self.native:  # the same loop in C (validate/controllers/native.py), MuJoCo's mj_step
-            rollout_c(m, dd, T, c, G, X, U)
+            self._rollout_c(c, G, X, U)
         else:
             for k in range(T):
                 u = U[k] = c[k] + G[k] @ X[k]

@@ -11,13 +11,19 @@
  * Arrays are C-contiguous doubles: A (T, nx, nx), B (T, nx, nu), X (T+1, nx), U (T, nu),
  * Xr (>= T, nx), Ur (T, nu), Qk (T, nx, nx), R (nu, nu), Qf (nx, nx), xT (nx), lo, hi (nu).
  * Outputs d (T, nu), G (T, nu, nx), dec[2] = (linear, quadratic) expected decrease.
- * work: at least 4 nx nx + 2 nx nu + 4 nu nu + nu nx + 6 nx + 6 nu doubles.
- * Returns 0, or 1 when a Q_uu (restricted to the free controls) is not positive definite.
+ * work: backward_pass_work_size(nx, nu) doubles.
+ * Returns 0, 1 when a Q_uu (restricted to the free controls) is not positive definite, or 2
+ * when nu > MAX_NU.
  */
 #include <math.h>
 #include <string.h>
 
 #define MAX_NU 16
+
+/* The scratch space of backward_pass, in doubles (the layout at its start). */
+int backward_pass_work_size(int nx, int nu) {
+    return 4 * nx * nx + 2 * nx * nu + 2 * nu * nu + nu * (nx + 1) + 3 * nx + 3 * nu;
+}
 
 /* Cholesky in place of the n x n SPD matrix a (row-major, lower triangle): 0 or 1 if not PD. */
 static int cholesky(double *a, int n) {
@@ -73,7 +79,6 @@ int backward_pass(int T, int nx, int nu,
     double *Qu = ex + nx;             /* nu */
     double *eu = Qu + nu;             /* nu */
     double *QuuD = eu + nu;           /* nu: Quu d */
-    double *tmp = QuuD + nu;          /* nx */
     int freeidx[MAX_NU];
     double lin_dec = 0.0, quad_dec = 0.0;
 
@@ -208,7 +213,6 @@ int backward_pass(int T, int nx, int nu,
         }
         for (int r = 0; r < nx; ++r)
             for (int c = 0; c < nx; ++c) Vxx[r * nx + c] = 0.5 * (Vn[r * nx + c] + Vn[c * nx + r]);
-        (void)tmp;
     }
     dec[0] = lin_dec;
     dec[1] = quad_dec;

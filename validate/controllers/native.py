@@ -1,16 +1,16 @@
 """The MPC's C kernels (``native.c``), compiled once per machine and loaded with ctypes: the iLQR
 backward pass (:func:`backward_pass_c`) and the closed-loop rollout on a MuJoCo-contact variant
-(:func:`rollout_c`, which calls MuJoCo's own ``mj_step`` from the already loaded libmujoco).
+(:class:`NativeRollout`, which calls MuJoCo's own ``mj_step`` from the already loaded libmujoco).
 
 The source is compiled by the system C compiler (``$CC``, default ``gcc``; ``-O3 -shared
 -fPIC``) into ``$THROUGHCONTACT_CACHE`` (default ``~/.cache/throughcontact``), named by the
-SHA-256 of the source and the command, so a compile (about 0.3 s) is paid once and an edited
-source is rebuilt. The library is written under a temporary name and renamed into place, so
+SHA-256 of the source and the command, so a compile (0.7 s measured with gcc 12) is paid once
+and an edited source is rebuilt. The library is written under a temporary name and renamed into place, so
 processes that compile at once (Ray workers) never load a half-written file.
 
 :func:`library` returns None when no compiler is found or the compile fails
 (:func:`native_status` says why); the iLQR solver then uses its NumPy backward pass and the
-MPC its Python rollout loop (:func:`mj_step_pointer` None likewise: no libmujoco found).
+MPC its Python rollout loop (:func:`NativeRollout.available` False likewise: no libmujoco found).
 ``THROUGHCONTACT_NATIVE=0`` turns the C code off.
 """
 from __future__ import annotations
@@ -26,7 +26,8 @@ from pathlib import Path
 import numpy as np
 
 SOURCE = Path(__file__).with_name("native.c")
-FLAGS = ("-O3", "-shared", "-fPIC", "-lm")
+CFLAGS = ("-O3", "-shared", "-fPIC")
+LIBS = ("-lm",)
 _lib = None
 _status: str | None = None
 
@@ -48,15 +49,14 @@ def _compile() -> ctypes.CDLL | None:
         _status = f"the C source {SOURCE.name} is not installed: the NumPy backward pass is used"
         return None
     src = SOURCE.read_bytes()
-    tag = hashlib.sha256(src + " ".join((cc,) + FLAGS).encode()).hexdigest()[:16]
+    tag = hashlib.sha256(src + " ".join((cc,) + CFLAGS + LIBS).encode()).hexdigest()[:16]
     out = cache_dir() / f"native_{tag}.so"
     if not out.exists():
         out.parent.mkdir(parents=True, exist_ok=True)
         fd, tmp = tempfile.mkstemp(suffix=".so", dir=out.parent)
         os.close(fd)
         try:
-            run = subprocess.run([cc, *FLAGS[:-1], str(SOURCE), "-o", tmp, FLAGS[-1]],
-                                 capture_output=True, text=True)
+            run = subprocess.run([cc, *CFLAGS, str(SOURCE), "-o", tmp, *LIBS], capture_output=True, text=True)
             if run.returncode != 0:
                 _status = f"compile failed: {run.stderr.strip().splitlines()[-1] if run.stderr.strip() else run.returncode}"
                 return None
@@ -72,6 +72,8 @@ def _compile() -> ctypes.CDLL | None:
     p = ctypes.POINTER(ctypes.c_double)
     lib.backward_pass.restype = ctypes.c_int
     lib.backward_pass.argtypes = [ctypes.c_int] * 3 + [p] * 10 + [ctypes.c_double] + [p] * 6
+    lib.backward_pass_work_size.restype = ctypes.c_int
+    lib.backward_pass_work_size.argtypes = [ctypes.c_int] * 2
     lib.rollout.restype = None
     lib.rollout.argtypes = [ctypes.c_void_p] * 3 + [p] * 3 + [ctypes.c_int] * 4 + [p] * 4
     _status = f"compiled ({out})"
@@ -108,7 +110,7 @@ def backward_pass_c(A, B, X, U, Xr, Ur, Qk, R, Qf, xT, mu, lo, hi):
     d = np.empty((T, nu))
     G = np.empty((T, nu, nx))
     dec = np.empty(2)
-    work = np.empty(4 * nx * nx + 3 * nx * nu + 4 * nu * nu + 2 * nu + 6 * nx + 6 * nu + 8)
+    work = np.empty(lib.backward_pass_work_size(nx, nu))
     rc = lib.backward_pass(T, nx, nu, _ptr(A), _ptr(B), _ptr(X), _ptr(U), _ptr(Xr), _ptr(Ur), _ptr(Qk), _ptr(R),
                            _ptr(Qf), _ptr(xT), float(mu), _ptr(lo), _ptr(hi), _ptr(d), _ptr(G), _ptr(dec), _ptr(work))
     if rc == 2:
@@ -141,16 +143,28 @@ def mj_step_pointer():
     return _mj_step or None
 
 
-def rollout_c(m, d, T: int, c: np.ndarray, G: np.ndarray, X: np.ndarray, U: np.ndarray) -> None:
-    """T steps of u_k = c_k + G_k x_k, ``mj_step`` on (m, d), x_{k+1} = (qpos, qvel), written into
-    X (T+1, nq+nv; X[0] given, d already holding it) and U (T, nu). c (T, nu), G (T, nu, nx)."""
-    lib, step = library(), mj_step_pointer()
-    if lib is None or step is None:
-        raise RuntimeError(f"the C rollout is unavailable: {_status if lib is None else 'libmujoco not found'}")
-    nq, nv, nu = m.nq, m.nv, m.nu
-    if X.shape[1] != nq + nv or not (X.flags.c_contiguous and U.flags.c_contiguous):
-        raise ValueError("rollout_c needs C-contiguous X (T+1, nq+nv) and U (T, nu)")
-    c = np.ascontiguousarray(c, dtype=float)
-    G = np.ascontiguousarray(G, dtype=float)
-    lib.rollout(step, m._address, d._address, _ptr(d.qpos), _ptr(d.qvel), _ptr(d.ctrl), nq, nv, nu, int(T),
-                _ptr(c), _ptr(G), _ptr(X), _ptr(U))
+class NativeRollout:
+    """The closed-loop rollout in C on one (MjModel, MjData): T steps of u_k = c_k + G_k x_k,
+    ``mj_step``, x_{k+1} = (qpos, qvel). The data's array pointers and ``mj_step``'s address are
+    taken once here (an MjData's arrays do not move), not on every rollout of the MPC."""
+
+    def __init__(self, m, d):
+        self.lib, step = library(), mj_step_pointer()
+        if self.lib is None or step is None:
+            raise RuntimeError(f"the C rollout is unavailable: {_status if self.lib is None else 'libmujoco not found'}")
+        self.nx, self.nu = m.nq + m.nv, m.nu
+        self._fixed = (step, m._address, d._address, _ptr(d.qpos), _ptr(d.qvel), _ptr(d.ctrl), m.nq, m.nv, m.nu)
+
+    @staticmethod
+    def available() -> bool:
+        return library() is not None and mj_step_pointer() is not None
+
+    def __call__(self, c: np.ndarray, G: np.ndarray, X: np.ndarray, U: np.ndarray) -> None:
+        """Fill X (T+1, nq+nv; X[0] given, the data already holding it) and U (T, nu) from
+        c (T, nu) and G (T, nu, nx); all C-contiguous float64."""
+        T = U.shape[0]
+        if X.shape != (T + 1, self.nx) or not (X.flags.c_contiguous and U.flags.c_contiguous):
+            raise ValueError(f"the C rollout needs C-contiguous X ({T + 1}, {self.nx}) and U ({T}, {self.nu})")
+        c = np.ascontiguousarray(c, dtype=float)
+        G = np.ascontiguousarray(G, dtype=float)
+        self.lib.rollout(*self._fixed, T, _ptr(c), _ptr(G), _ptr(X), _ptr(U))
