@@ -360,6 +360,45 @@ def test_c_rollout_equals_the_python_loop(plan_default):
     assert fast.native and not ref.native
     (X1, U1), (X0, U0) = fast.rollout(X[0], X, u, np.zeros_like(u), G, 0.5), ref.rollout(X[0], X, u, np.zeros_like(u), G, 0.5)
     assert np.abs(X0[-1] - X[0]).max() > 0.1  # it went somewhere
+
+
+@pytest.mark.parametrize("variant", ["smooth", "spring_damper"])
+def test_c_external_step_equals_the_python_laws(plan_default, variant):
+    """The external-force ground variants in C (native.NativeExternal: the force law, the
+    smooth stop and the substeps) are the Python ones: along the default plan's landing and
+    stance, the linearisation of one env step (forward and centred differences, one control
+    at its limit: the one-sided rule) equals the Python differences to 1e-12 of its largest
+    entry, and 150 closed-loop steps agree to 1e-12. A law wrongly ported (a sign, the
+    Hunt–Crossley factor of the planar hopper's ``smooth``, the stop) shows at 1e-3 or more."""
+    from validate.controllers.dynamics import DirectDynamics
+    from validate.controllers.native import external_support
+
+    env = make_env("planar_hopper", variant, goal=plan_default.meta.get("goal"))
+    assert external_support(env.contact, env.model) is None
+    q, v, u = plan_default.sample(np.arange(150) * env.dt)
+    X = np.hstack((q, v))
+    stance = int(np.argmin(q[:, 1]))  # the deepest point of the first landing: the laws at work
+    leg = env.model.jnt_dofadr[env.model.joint("leg").id]
+    at_top = X[stance].copy()
+    at_top[leg] = env.model.jnt_range[env.model.joint("leg").id, 1]  # the upper stop engaged
+    points = [(X[stance], u[stance]), (X[int(np.argmin(q[:, leg]))], u[stance]), (at_top, u[stance])]
+    u_lim = u[stance].copy()
+    u_lim[0] = env.model.actuator_ctrlrange[0, 1]
+    points.append((X[stance], u_lim))
+    ref, fast = Linearizer(env), Linearizer(env, native=True)
+    assert fast._ext is not None and ref._ext is None
+    for centred in (False, True):
+        ref.centred = fast.centred = centred
+        for xk, uk in points:
+            (A0, B0), (A1, B1) = ref(xk, uk), fast(xk, uk)
+            assert np.abs(A1 - A0).max() <= 1e-12 * np.abs(A0).max()
+            assert np.abs(B1 - B0).max() <= 1e-12 * np.abs(B0).max()
+    G = 0.1 * np.random.default_rng(1).standard_normal((150, u.shape[1], X.shape[1]))
+    fast, ref = (DirectDynamics(env, 200, np.ones(X.shape[1]), np.ones(u.shape[1]), native=n) for n in (True, False))
+    assert fast.native and not ref.native
+    (X1, U1), (X0, U0) = fast.rollout(X[0], X, u, np.zeros_like(u), G, 0.5), ref.rollout(X[0], X, u, np.zeros_like(u), G, 0.5)
+    assert np.abs(X0[-1] - X[0]).max() > 0.1
+    assert np.abs(X1 - X0).max() <= 1e-12 * max(1.0, np.abs(X0).max()) and np.abs(U1 - U0).max() <= 1e-12
     assert np.abs(X1 - X0).max() <= 1e-12 * max(1.0, np.abs(X0).max()) and np.abs(U1 - U0).max() <= 1e-12
 
 

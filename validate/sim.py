@@ -223,11 +223,14 @@ class Linearizer:
       would linearise a robot without ground. Instead the *whole* env step (``substeps`` ×
       ``mj_step1`` / ``contact.apply`` / ``mj_step2``) is differenced here with the same centred
       scheme and step ``FD_EPS``. (On a MuJoCo variant the two agree to ~1e-6: tested.)
+      ``native=True`` runs these differences in C (validate.controllers.native.NativeExternal,
+      2.8-5× faster, equal to the Python loop here: tested) where the C laws apply.
 
     Works on a private ``MjData``; the environment's own data is untouched.
     """
 
-    def __init__(self, env, eps: float = FD_EPS, force_own_fd: bool = False, centred: bool = True):
+    def __init__(self, env, eps: float = FD_EPS, force_own_fd: bool = False, centred: bool = True,
+                 native: bool = False):
         self.env = env
         self.m = env.model
         self.d = mujoco.MjData(self.m)
@@ -240,6 +243,14 @@ class Linearizer:
         if self.m.na:
             raise ValueError("actuator activation states are not supported by the linearisation")
         self.nx, self.nu = 2 * nv, nu
+        #: ``native``: an external variant's differences in C (validate.controllers.native:
+        #: the same steps and divisions, ~the same Jacobians to rounding) where supported
+        self._ext = None
+        if native and env.contact.external and not force_own_fd:
+            from validate.controllers.native import NativeExternal, external_support
+
+            if external_support(env.contact, self.m) is None:
+                self._ext = NativeExternal(env.contact, self.m, self.d)
         self._lo, self._hi = self.m.actuator_ctrlrange.T.copy()
         self._limited = self.m.actuator_ctrllimited.astype(bool)
 
@@ -295,6 +306,8 @@ class Linearizer:
             self.env.contact.apply(self.m, self.d)
             mujoco.mj_forward(self.m, self.d)
             warm = self.d.qacc.copy()
+        if self._ext is not None:
+            return self._ext.linearize(x, u, warm, self.eps, self.centred)
         e = self.eps
         base = None if self.centred else self._step(x, u, warm)
         xp = x.copy()

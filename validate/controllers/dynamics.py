@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from validate.controllers.lqr import linearize_along
-from validate.controllers.native import NativeRollout
+from validate.controllers.native import NativeExternal, NativeRollout, external_support
 from validate.rollout import StopRules, simulate
 from validate.sim import FD_EPS, Linearizer
 
@@ -56,7 +56,9 @@ class DirectDynamics:
     (no Gymnasium step, no reward, no recording: ``mj_step``, or for the external-force variants
     the env's own ``substeps`` × ``mj_step1`` / ``contact.apply`` / ``mj_step2``, so the same
     physics as ``env.step``), and linearisations kept per absolute step and reused while the
-    nominal stays near the point they were taken at.
+    nominal stays near the point they were taken at. With ``native`` (default) the rollout loop
+    and, on the external-force variants, the linearisation run in C (:mod:`.native`; the same
+    steps to rounding) where the C code applies, the Python code otherwise.
 
     Reuse rule: step a (absolute, ``offset`` + window index) is re-linearised when it has no
     Jacobians yet or when the nominal (x, u) differs from the stored linearisation point by more
@@ -79,7 +81,7 @@ class DirectDynamics:
         self.external = bool(env.contact.external)
         self.apply = env.contact.apply
         self.substeps = int(env.substeps)
-        self.lin = Linearizer(env, eps=eps, centred=centred)
+        self.lin = Linearizer(env, eps=eps, centred=centred, native=native)
         self.nv, self.nu = self.m.nv, self.m.nu
         nx = 2 * self.nv
         self.lo, self.hi = self.m.actuator_ctrlrange.T.copy()
@@ -91,9 +93,21 @@ class DirectDynamics:
         #: the MuJoCo-variant rollout loop in C (same steps, u_k to rounding) when the kernels
         #: compiled and libmujoco's mj_step was found; the Python loop otherwise
         # (the C loop writes (qpos, qvel) only: not with activations or other physics state)
-        self.native = bool(native and not self.external and NativeRollout.available()
-                           and self.m.nq + self.m.nv == mujoco.mj_stateSize(self.m, self._spec))
-        self._rollout_c = NativeRollout(self.m, self.d) if self.native else None
+        # the external-force variants' loop in C likewise (native.NativeExternal: the force law
+        # and the substeps in C) where external_support allows it
+        physics_is_qpos_qvel = self.m.nq + self.m.nv == mujoco.mj_stateSize(self.m, self._spec)
+        if not (native and physics_is_qpos_qvel):
+            self.native = False
+        elif self.external:
+            self.native = external_support(env.contact, self.m) is None
+        else:
+            self.native = NativeRollout.available()
+        if not self.native:
+            self._rollout_c = None
+        elif self.external:
+            self._rollout_c = NativeExternal(env.contact, self.m, self.d).rollout
+        else:
+            self._rollout_c = NativeRollout(self.m, self.d)
         self._warnings = [self.d.warning[i] for i in range(len(self.d.warning))]
         self.offset = 0
         self.tol = relinearize_tol
@@ -123,7 +137,9 @@ class DirectDynamics:
         ctrl = dd.ctrl
         step, step1, step2, apply, n = mj.mj_step, mj.mj_step1, mj.mj_step2, self.apply, self.substeps
         get_state, spec = mj.mj_getState, self._spec
-        if self.external:
+        if self.native:  # the same loop in C (validate/controllers/native.py), MuJoCo's own steps
+            self._rollout_c(c, G, X, U)
+        elif self.external:
             for k in range(T):
                 u = U[k] = c[k] + G[k] @ X[k]
                 ctrl[:] = u
@@ -132,8 +148,6 @@ class DirectDynamics:
                     apply(m, dd)
                     step2(m, dd)
                 get_state(m, dd, X[k + 1], spec)
-        elif self.native:  # the same loop in C (validate/controllers/native.py), MuJoCo's mj_step
-            self._rollout_c(c, G, X, U)
         else:
             for k in range(T):
                 u = U[k] = c[k] + G[k] @ X[k]

@@ -35,8 +35,8 @@ Settings. Every constant is in one :class:`MPCSettings`; ``preset`` picks a name
   (``fd_centred=False``: nx + nu + 1 steps instead of 2 (nx + nu); over the 18 replays from
   five starts each 12.6 successes of 18 against 13.4 with centred ones, a difference within
   the replays' chance, and median final error 8.7 against 10.1 mm; docs/results
-  ``mpc_quality``). Its backward pass and (on the MuJoCo variants) its rollout loop run in C
-  (:mod:`.native`). Speeds: docs/results ``mpc_speed``.
+  ``mpc_quality``). Its backward pass, its rollout loop and (on the external-force variants)
+  its linearisations run in C (:mod:`.native`). Speeds: docs/results ``mpc_speed``.
 * ``legacy`` — the original algorithm, kept to time the new one against it in one run
   (``benchmarks.bench_replay --mpc-presets legacy,default``): rollouts as env steps through
   :func:`validate.rollout.simulate`, every step re-linearised every iteration by centred

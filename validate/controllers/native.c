@@ -247,3 +247,175 @@ void rollout(mj_step_fn step, const void *m, void *d, double *qpos, double *qvel
         memcpy(xn + nq, qvel, sizeof(double) * nv);
     }
 }
+
+/* 3. The external-force ground variants (envs/contact_variants.py: `smooth`, `spring_damper`)
+ * on the flat floor, in C: their force law (_ExternalGround.apply, SmoothContact.apply), the
+ * env step built on it (`substeps` x mj_step1 / law / mj_step2, as env.step and
+ * DirectDynamics.rollout do), the closed-loop rollout over those steps, and the
+ * finite-difference linearisation of one env step (validate/sim.py Linearizer, own-FD branch:
+ * the same perturbations, the same one-sided rule at control limits, the same divisions).
+ * The arithmetic is the Python code's, operation for operation, so the results agree with it to
+ * rounding (tests/test_validate.py). mj_step1, mj_step2 and mj_objectVelocity are MuJoCo's own,
+ * called through pointers into the libmujoco that the bindings loaded. */
+#define MAX_FEET 8
+#define MAX_STOPS 4
+#define OBJ_SITE 6 /* mjOBJ_SITE */
+
+typedef void (*mj_objvel_fn)(const void *m, const void *d, int objtype, int objid, double *res, int flg_local);
+
+typedef struct {
+    mj_step_fn step1, step2;
+    mj_objvel_fn objvel;
+    const void *m;
+    void *d;
+    double *qpos, *qvel, *ctrl, *warm, *site_xpos, *xipos, *xfrc, *qfrc;
+    int nq, nv, nu, substeps, nfeet, law, nstops; /* law: 0 smooth, 1 spring_damper */
+    int site[MAX_FEET], body[MAX_FEET];
+    double radius[MAX_FEET], mu[MAX_FEET];
+    /* smooth: f0 N, kappa N/m, upsilon_hat m/s, dissipation s/m, its smoothing delta;
+     * spring_damper: k N/m, b N s/m */
+    double f0, kappa, upsilon_hat, dissipation, smoothing, k, b;
+    int stop_qadr[MAX_STOPS], stop_dadr[MAX_STOPS];
+    double stop[MAX_STOPS][5]; /* r_min, r_max (m), k_stop N/m, b_stop N s/m, kappa_s 1/m */
+} ext_model;
+
+int ext_model_size(void) { return (int)sizeof(ext_model); }
+
+static double dissipation_h(double y, double delta) { return 0.5 * (y + sqrt(y * y + delta * delta)); }
+
+/* The ground force on each foot (world frame, at the site, plus its torque about the body's
+ * CoM) into xfrc_applied, and the smooth stops into qfrc_applied. */
+static void ext_apply(const ext_model *e) {
+    double vel[6];
+    for (int i = 0; i < e->nfeet; ++i) {
+        int s = e->site[i], b = e->body[i];
+        double px = e->site_xpos[3 * s], py = e->site_xpos[3 * s + 1], pz = e->site_xpos[3 * s + 2];
+        e->objvel(e->m, e->d, OBJ_SITE, s, vel, 0);
+        double vx = vel[3], vy = vel[4], vz = vel[5], phi = pz - e->radius[i];
+        double fx, fy, fz;
+        if (e->law == 0) { /* softplus normal force x Hunt-Crossley factor, tanh friction */
+            double a = -e->kappa * phi / e->f0;
+            double ln = e->f0 * ((a > 0.0 ? a : 0.0) + log2(1.0 + exp2(-fabs(a))));
+            if (e->dissipation != 0.0)
+                ln *= dissipation_h(1.0 - e->dissipation * vz, e->smoothing) / dissipation_h(1.0, e->smoothing);
+            double k = -e->mu[i] * ln, uh = e->upsilon_hat;
+            fx = k * tanh(vx / uh);
+            fy = k * tanh(vy / uh);
+            fz = ln;
+        } else if (phi >= 0.0) {
+            fx = fy = fz = 0.0;
+        } else {
+            fx = -e->b * vx;
+            fy = -e->b * vy;
+            fz = -e->k * phi - e->b * vz;
+        }
+        double ax = px - e->xipos[3 * b], ay = py - e->xipos[3 * b + 1], az = pz - e->xipos[3 * b + 2];
+        double *w = e->xfrc + 6 * b;
+        w[0] = fx;
+        w[1] = fy;
+        w[2] = fz;
+        w[3] = ay * fz - az * fy;
+        w[4] = az * fx - ax * fz;
+        w[5] = ax * fy - ay * fx;
+    }
+    for (int n = 0; n < e->nstops; ++n) { /* smooth_stop_force */
+        const double *p = e->stop[n];
+        double r = e->qpos[e->stop_qadr[n]], rdot = e->qvel[e->stop_dadr[n]];
+        double d_hi = r - p[1], d_lo = r - p[0];
+        double s_hi = 0.5 * (1.0 + tanh(p[4] * d_hi)), s_lo = 0.5 * (1.0 - tanh(p[4] * d_lo));
+        e->qfrc[e->stop_dadr[n]] = s_hi * (-p[2] * d_hi - p[3] * rdot) + s_lo * (-p[2] * d_lo - p[3] * rdot);
+    }
+}
+
+/* One env step of the external variant on the data's current state and controls. */
+void ext_step(const ext_model *e) {
+    for (int s = 0; s < e->substeps; ++s) {
+        e->step1(e->m, e->d);
+        ext_apply(e);
+        e->step2(e->m, e->d);
+    }
+}
+
+/* rollout() over env steps of the external variant. */
+void ext_rollout(const ext_model *e, int T, const double *c, const double *G, double *X, double *U) {
+    int nq = e->nq, nv = e->nv, nu = e->nu, nx = nq + nv;
+    for (int k = 0; k < T; ++k) {
+        const double *xk = X + (size_t)k * nx, *Gk = G + (size_t)k * nu * nx;
+        double *uk = U + (size_t)k * nu;
+        for (int i = 0; i < nu; ++i) {
+            double s = 0.0;
+            for (int j = 0; j < nx; ++j) s += Gk[i * nx + j] * xk[j];
+            s = c[(size_t)k * nu + i] + s;
+            uk[i] = s;
+            e->ctrl[i] = s;
+        }
+        ext_step(e);
+        double *xn = X + (size_t)(k + 1) * nx;
+        memcpy(xn, e->qpos, sizeof(double) * nq);
+        memcpy(xn + nq, e->qvel, sizeof(double) * nv);
+    }
+}
+
+/* Linearizer._step: one env step from (x, u) with the solver warm start, into out (nq + nv). */
+static void ext_step_from(const ext_model *e, const double *x, const double *u, const double *warm, double *out) {
+    memcpy(e->qpos, x, sizeof(double) * e->nq);
+    memcpy(e->qvel, x + e->nq, sizeof(double) * e->nv);
+    memcpy(e->ctrl, u, sizeof(double) * e->nu);
+    memcpy(e->warm, warm, sizeof(double) * e->nv);
+    ext_step(e);
+    memcpy(out, e->qpos, sizeof(double) * e->nq);
+    memcpy(out + e->nq, e->qvel, sizeof(double) * e->nv);
+}
+
+/* Linearizer.__call__'s own finite differences: A (nx, nx), B (nx, nu) row-major, nx = nq + nv
+ * (= 2 nv: hinge and slide joints only, checked by the caller); limited[j] != 0 where actuator
+ * j is ctrllimited to [lo, hi]; work: 4 nx + 2 nu doubles. The data's time and applied forces
+ * are the caller's (Linearizer._set); the laws rewrite the forces they own on every substep. */
+void ext_linearize(const ext_model *e, const double *x, const double *u, const double *warm, double eps,
+                   int centred, const double *lo, const double *hi, const int *limited, double *A, double *B,
+                   double *work) {
+    int nx = e->nq + e->nv, nu = e->nu;
+    double *base = work, *up = work + nx, *dn = work + 2 * nx, *xp = work + 3 * nx, *uu = work + 4 * nx;
+    if (!centred) ext_step_from(e, x, u, warm, base);
+    memcpy(xp, x, sizeof(double) * nx);
+    for (int i = 0; i < nx; ++i) {
+        xp[i] = x[i] + eps;
+        ext_step_from(e, xp, u, warm, up);
+        if (centred) {
+            xp[i] = x[i] - eps;
+            ext_step_from(e, xp, u, warm, dn);
+            for (int r = 0; r < nx; ++r) A[r * nx + i] = (up[r] - dn[r]) / (2 * eps);
+        } else {
+            for (int r = 0; r < nx; ++r) A[r * nx + i] = (up[r] - base[r]) / eps;
+        }
+        xp[i] = x[i];
+    }
+    double *um = uu + nu;
+    for (int j = 0; j < nu; ++j) {
+        memcpy(uu, u, sizeof(double) * nu);
+        memcpy(um, u, sizeof(double) * nu);
+        uu[j] = u[j] + eps; /* as in Python: u + du, du[j] = eps */
+        um[j] = u[j] - eps;
+        int can_up = !(limited[j] && u[j] + eps > hi[j]);
+        int can_down = !(limited[j] && u[j] - eps < lo[j]);
+        if (!centred && can_up) {
+            ext_step_from(e, x, uu, warm, up);
+            for (int r = 0; r < nx; ++r) B[r * nu + j] = (up[r] - base[r]) / eps;
+        } else if (!centred) {
+            ext_step_from(e, x, um, warm, dn);
+            for (int r = 0; r < nx; ++r) B[r * nu + j] = (base[r] - dn[r]) / eps;
+        } else if (can_up && can_down) {
+            ext_step_from(e, x, uu, warm, up);
+            ext_step_from(e, x, um, warm, dn);
+            for (int r = 0; r < nx; ++r) B[r * nu + j] = (up[r] - dn[r]) / (2 * eps);
+        } else if (can_up) {
+            ext_step_from(e, x, uu, warm, up);
+            ext_step_from(e, x, u, warm, dn);
+            for (int r = 0; r < nx; ++r) B[r * nu + j] = (up[r] - dn[r]) / eps;
+        } else {
+            ext_step_from(e, x, u, warm, up);
+            ext_step_from(e, x, um, warm, dn);
+            for (int r = 0; r < nx; ++r) B[r * nu + j] = (up[r] - dn[r]) / eps;
+        }
+    }
+}

@@ -1,6 +1,11 @@
 """The MPC's C kernels (``native.c``), compiled once per machine and loaded with ctypes: the iLQR
-backward pass (:func:`backward_pass_c`) and the closed-loop rollout on a MuJoCo-contact variant
-(:class:`NativeRollout`, which calls MuJoCo's own ``mj_step`` from the already loaded libmujoco).
+backward pass (:func:`backward_pass_c`), the closed-loop rollout on a MuJoCo-contact variant
+(:class:`NativeRollout`, which calls MuJoCo's own ``mj_step`` from the already loaded libmujoco)
+and the external-force ground variants ``smooth`` / ``spring_damper`` on the flat floor
+(:class:`NativeExternal`: their force laws between ``mj_step1`` and ``mj_step2``, the rollout
+and the finite-difference linearisation of one env step; :func:`external_support` says where
+they apply). Measured per linearisation of one env step (forward differences, 2 substeps):
+planar 488 → 177 µs, 3D hopper 955 → 339 µs, biped 842 → 155 µs (Python → C, ``smooth``).
 
 The source is compiled by the system C compiler (``$CC``, default ``gcc``; ``-O3 -shared
 -fPIC``) into ``$THROUGHCONTACT_CACHE`` (default ``~/.cache/throughcontact``), named by the
@@ -76,6 +81,15 @@ def _compile() -> ctypes.CDLL | None:
     lib.backward_pass_work_size.argtypes = [ctypes.c_int] * 2
     lib.rollout.restype = None
     lib.rollout.argtypes = [ctypes.c_void_p] * 3 + [p] * 3 + [ctypes.c_int] * 4 + [p] * 4
+    lib.ext_model_size.restype = ctypes.c_int
+    lib.ext_model_size.argtypes = []
+    lib.ext_step.restype = None
+    lib.ext_step.argtypes = [ctypes.c_void_p]
+    lib.ext_rollout.restype = None
+    lib.ext_rollout.argtypes = [ctypes.c_void_p, ctypes.c_int] + [p] * 4
+    lib.ext_linearize.restype = None
+    lib.ext_linearize.argtypes = ([ctypes.c_void_p] + [p] * 3 + [ctypes.c_double, ctypes.c_int] + [p] * 2
+                                  + [ctypes.POINTER(ctypes.c_int)] + [p] * 3)
     _status = f"compiled ({out})"
     return lib
 
@@ -120,27 +134,33 @@ def backward_pass_c(A, B, X, U, Xr, Ur, Qk, R, Qf, xT, mu, lo, hi):
     return d, G, (float(dec[0]), float(dec[1]))
 
 
-_mj_step = None
+_mujoco_functions: dict = {}
 
 
-def mj_step_pointer():
-    """The address of ``mj_step`` in the libmujoco that the ``mujoco`` bindings loaded (the same
-    library, so the same code and global state), or None when it is not found."""
-    global _mj_step
-    if _mj_step is None:
+def mujoco_function(name: str):
+    """The address of the C function ``name`` (``mj_step``, ``mj_step1``, ...) in the libmujoco
+    that the ``mujoco`` bindings loaded (the same library, so the same code and global state),
+    or None when it is not found."""
+    if name not in _mujoco_functions:
         import mujoco
 
         root = Path(mujoco.__file__).parent
         libs = sorted(root.glob("libmujoco.so*")) + sorted(root.parent.glob("mujoco*/libmujoco.so*"))
-        _mj_step = 0
+        address = 0
         for path in libs:
             try:
-                _mj_step = ctypes.cast(ctypes.CDLL(str(path)).mj_step, ctypes.c_void_p).value or 0
+                address = ctypes.cast(getattr(ctypes.CDLL(str(path)), name), ctypes.c_void_p).value or 0
             except (OSError, AttributeError):
                 continue
-            if _mj_step:
+            if address:
                 break
-    return _mj_step or None
+        _mujoco_functions[name] = address or None
+    return _mujoco_functions[name]
+
+
+def mj_step_pointer():
+    """The address of ``mj_step`` (:func:`mujoco_function`), or None."""
+    return mujoco_function("mj_step")
 
 
 class NativeRollout:
@@ -168,3 +188,113 @@ class NativeRollout:
         c = np.ascontiguousarray(c, dtype=float)
         G = np.ascontiguousarray(G, dtype=float)
         self.lib.rollout(*self._fixed, T, _ptr(c), _ptr(G), _ptr(X), _ptr(U))
+
+
+MAX_FEET, MAX_STOPS = 8, 4
+
+
+class _ExtModel(ctypes.Structure):
+    """``ext_model`` of native.c (the same field order and types)."""
+
+    _fields_ = ([(n, ctypes.c_void_p) for n in ("step1", "step2", "objvel", "m", "d")]
+                + [(n, ctypes.POINTER(ctypes.c_double))
+                   for n in ("qpos", "qvel", "ctrl", "warm", "site_xpos", "xipos", "xfrc", "qfrc")]
+                + [(n, ctypes.c_int) for n in ("nq", "nv", "nu", "substeps", "nfeet", "law", "nstops")]
+                + [("site", ctypes.c_int * MAX_FEET), ("body", ctypes.c_int * MAX_FEET),
+                   ("radius", ctypes.c_double * MAX_FEET), ("mu", ctypes.c_double * MAX_FEET)]
+                + [(n, ctypes.c_double) for n in ("f0", "kappa", "upsilon_hat", "dissipation", "smoothing", "k", "b")]
+                + [("stop_qadr", ctypes.c_int * MAX_STOPS), ("stop_dadr", ctypes.c_int * MAX_STOPS),
+                   ("stop", (ctypes.c_double * 5) * MAX_STOPS)])
+
+
+def external_support(contact, m) -> str | None:
+    """Why the C external step cannot run ``contact`` (an env's contact variant) on model ``m``,
+    or None when it can: the ``smooth`` and ``spring_damper`` laws on the flat floor, hinge and
+    slide joints only (x = (qpos, qvel), nq = nv), at most 8 feet and 4 stops."""
+    name = getattr(contact, "name", None)
+    if name not in ("smooth", "spring_damper"):
+        return f"no C law for the {name!r} variant"
+    if not contact.terrain.flat:
+        return "the C laws cover the flat floor only"
+    if m.nq != m.nv or m.na:
+        return "the C step needs hinge and slide joints only (nq = nv) and no activations"
+    if len(contact.site_ids) > MAX_FEET or len(getattr(contact, "stops", ())) > MAX_STOPS:
+        return f"the C step supports at most {MAX_FEET} feet and {MAX_STOPS} stops"
+    lib = library()
+    if lib is None:
+        return _status
+    if any(mujoco_function(f) is None for f in ("mj_step1", "mj_step2", "mj_objectVelocity")):
+        return "libmujoco not found"
+    if lib.ext_model_size() != ctypes.sizeof(_ExtModel):
+        return "ext_model layouts of native.c and native.py differ"
+    return None
+
+
+class NativeExternal:
+    """One env step of an external-force ground variant in C (``ext_step`` of native.c), its
+    closed-loop rollout and its finite-difference linearisation, on one (MjModel, MjData):
+    the same steps as ``substeps`` × ``mj_step1`` / ``contact.apply`` / ``mj_step2`` to
+    rounding. Raises RuntimeError when :func:`external_support` gives a reason."""
+
+    def __init__(self, contact, m, d):
+        from assets.mjcf_spec import DISSIPATION_SMOOTHING
+
+        why = external_support(contact, m)
+        if why is not None:
+            raise RuntimeError(f"the C external step is unavailable: {why}")
+        self.lib = library()
+        self.m, self.d = m, d  # kept alive while the C side holds their pointers
+        e = self.e = _ExtModel()
+        e.step1, e.step2, e.objvel = (mujoco_function(f) for f in ("mj_step1", "mj_step2", "mj_objectVelocity"))
+        e.m, e.d = m._address, d._address
+        for name, arr in (("qpos", d.qpos), ("qvel", d.qvel), ("ctrl", d.ctrl), ("warm", d.qacc_warmstart),
+                          ("site_xpos", d.site_xpos), ("xipos", d.xipos), ("xfrc", d.xfrc_applied),
+                          ("qfrc", d.qfrc_applied)):
+            setattr(e, name, _ptr(arr))
+        e.nq, e.nv, e.nu, e.substeps = m.nq, m.nv, m.nu, int(contact.substeps)
+        e.nfeet = len(contact.site_ids)
+        for i, (s, b) in enumerate(zip(contact.site_ids, contact.body_ids)):
+            e.site[i], e.body[i] = int(s), int(b)
+            e.radius[i], e.mu[i] = float(contact.radius[i]), float(contact.mu[i])
+        if contact.name == "smooth":
+            e.law = 0
+            e.f0, e.kappa, e.upsilon_hat = contact.f0, contact.kappa, contact.upsilon_hat
+            e.dissipation, e.smoothing = contact.dissipation, float(DISSIPATION_SMOOTHING)
+            e.nstops = len(contact.stops)
+            for n, (qadr, dadr, r_min, r_max, k, b, ks) in enumerate(contact.stops):
+                e.stop_qadr[n], e.stop_dadr[n] = qadr, dadr
+                for c, v in enumerate((r_min, r_max, k, b, ks)):
+                    e.stop[n][c] = v
+        else:
+            e.law, e.k, e.b, e.nstops = 1, float(contact.k), float(contact.b), 0
+        self._ref = ctypes.byref(e)
+        self.nx, self.nu = m.nq + m.nv, m.nu
+        lo, hi = m.actuator_ctrlrange.T
+        self._lo, self._hi = np.ascontiguousarray(lo, dtype=float), np.ascontiguousarray(hi, dtype=float)
+        self._limited = np.ascontiguousarray(m.actuator_ctrllimited, dtype=np.intc)
+        self._work = np.empty(4 * self.nx + 2 * self.nu)
+
+    def step(self) -> None:
+        """One env step from the data's state and controls."""
+        self.lib.ext_step(self._ref)
+
+    def rollout(self, c: np.ndarray, G: np.ndarray, X: np.ndarray, U: np.ndarray) -> None:
+        """As :meth:`NativeRollout.__call__`, over env steps of the variant."""
+        T = U.shape[0]
+        if X.shape != (T + 1, self.nx) or not (X.flags.c_contiguous and U.flags.c_contiguous):
+            raise ValueError(f"the C rollout needs C-contiguous X ({T + 1}, {self.nx}) and U ({T}, {self.nu})")
+        c = np.ascontiguousarray(c, dtype=float)
+        G = np.ascontiguousarray(G, dtype=float)
+        self.lib.ext_rollout(self._ref, T, _ptr(c), _ptr(G), _ptr(X), _ptr(U))
+
+    def linearize(self, x, u, warm, eps: float, centred: bool):
+        """(A (nx, nx), B (nx, nu)) of one env step at (x, u) with the contact solver's warm start
+        ``warm`` (nv), by the differences of :class:`validate.sim.Linearizer`."""
+        x, u, warm = (np.ascontiguousarray(a, dtype=float) for a in (x, u, warm))
+        A = np.empty((self.nx, self.nx))
+        B = np.empty((self.nx, self.nu))
+        self.lib.ext_linearize(self._ref, _ptr(x), _ptr(u), _ptr(warm), float(eps), int(bool(centred)),
+                               _ptr(self._lo), _ptr(self._hi),
+                               self._limited.ctypes.data_as(ctypes.POINTER(ctypes.c_int)),
+                               _ptr(A), _ptr(B), _ptr(self._work))
+        return A, B
