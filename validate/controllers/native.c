@@ -263,12 +263,17 @@ void rollout(mj_step_fn step, const void *m, void *d, double *qpos, double *qvel
 
 typedef void (*mj_objvel_fn)(const void *m, const void *d, int objtype, int objid, double *res, int flg_local);
 
+/* One MjData as the laws see it: its address and the arrays they read and write. */
 typedef struct {
-    mj_step_fn step1, step2;
-    mj_objvel_fn objvel;
-    const void *m;
     void *d;
     double *qpos, *qvel, *ctrl, *warm, *site_xpos, *xipos, *xfrc, *qfrc;
+} ext_data;
+
+typedef struct {
+    mj_step_fn step1, step2, fwd_velocity;
+    mj_objvel_fn objvel;
+    const void *m;
+    ext_data data, aux; /* aux: the linearisation's second MjData (see ext_linearize) */
     int nq, nv, nu, substeps, nfeet, law, nstops; /* law: 0 smooth, 1 spring_damper */
     int site[MAX_FEET], body[MAX_FEET];
     double radius[MAX_FEET], mu[MAX_FEET];
@@ -284,13 +289,13 @@ int ext_model_size(void) { return (int)sizeof(ext_model); }
 static double dissipation_h(double y, double delta) { return 0.5 * (y + sqrt(y * y + delta * delta)); }
 
 /* The ground force on each foot (world frame, at the site, plus its torque about the body's
- * CoM) into xfrc_applied, and the smooth stops into qfrc_applied. */
-static void ext_apply(const ext_model *e) {
+ * CoM) into xfrc_applied, and the smooth stops into qfrc_applied, from D's kinematics. */
+static void ext_apply(const ext_model *e, const ext_data *D) {
     double vel[6];
     for (int i = 0; i < e->nfeet; ++i) {
         int s = e->site[i], b = e->body[i];
-        double px = e->site_xpos[3 * s], py = e->site_xpos[3 * s + 1], pz = e->site_xpos[3 * s + 2];
-        e->objvel(e->m, e->d, OBJ_SITE, s, vel, 0);
+        double px = D->site_xpos[3 * s], py = D->site_xpos[3 * s + 1], pz = D->site_xpos[3 * s + 2];
+        e->objvel(e->m, D->d, OBJ_SITE, s, vel, 0);
         double vx = vel[3], vy = vel[4], vz = vel[5], phi = pz - e->radius[i];
         double fx, fy, fz;
         if (e->law == 0) { /* softplus normal force x Hunt-Crossley factor, tanh friction */
@@ -309,8 +314,8 @@ static void ext_apply(const ext_model *e) {
             fy = -e->b * vy;
             fz = -e->k * phi - e->b * vz;
         }
-        double ax = px - e->xipos[3 * b], ay = py - e->xipos[3 * b + 1], az = pz - e->xipos[3 * b + 2];
-        double *w = e->xfrc + 6 * b;
+        double ax = px - D->xipos[3 * b], ay = py - D->xipos[3 * b + 1], az = pz - D->xipos[3 * b + 2];
+        double *w = D->xfrc + 6 * b;
         w[0] = fx;
         w[1] = fy;
         w[2] = fz;
@@ -320,24 +325,28 @@ static void ext_apply(const ext_model *e) {
     }
     for (int n = 0; n < e->nstops; ++n) { /* smooth_stop_force */
         const double *p = e->stop[n];
-        double r = e->qpos[e->stop_qadr[n]], rdot = e->qvel[e->stop_dadr[n]];
+        double r = D->qpos[e->stop_qadr[n]], rdot = D->qvel[e->stop_dadr[n]];
         double d_hi = r - p[1], d_lo = r - p[0];
         double s_hi = 0.5 * (1.0 + tanh(p[4] * d_hi)), s_lo = 0.5 * (1.0 - tanh(p[4] * d_lo));
-        e->qfrc[e->stop_dadr[n]] = s_hi * (-p[2] * d_hi - p[3] * rdot) + s_lo * (-p[2] * d_lo - p[3] * rdot);
+        D->qfrc[e->stop_dadr[n]] = s_hi * (-p[2] * d_hi - p[3] * rdot) + s_lo * (-p[2] * d_lo - p[3] * rdot);
     }
 }
 
-/* One env step of the external variant on the data's current state and controls. */
-void ext_step(const ext_model *e) {
-    for (int s = 0; s < e->substeps; ++s) {
-        e->step1(e->m, e->d);
-        ext_apply(e);
-        e->step2(e->m, e->d);
+/* `n` substeps of the external variant on D's current state and controls. */
+static void ext_substeps(const ext_model *e, const ext_data *D, int n) {
+    for (int s = 0; s < n; ++s) {
+        e->step1(e->m, D->d);
+        ext_apply(e, D);
+        e->step2(e->m, D->d);
     }
 }
 
-/* rollout() over env steps of the external variant. */
+/* One env step of the external variant on the main data's state and controls. */
+void ext_step(const ext_model *e) { ext_substeps(e, &e->data, e->substeps); }
+
+/* rollout() over env steps of the external variant, on the main data. */
 void ext_rollout(const ext_model *e, int T, const double *c, const double *G, double *X, double *U) {
+    const ext_data *D = &e->data;
     int nq = e->nq, nv = e->nv, nu = e->nu, nx = nq + nv;
     for (int k = 0; k < T; ++k) {
         const double *xk = X + (size_t)k * nx, *Gk = G + (size_t)k * nu * nx;
@@ -347,51 +356,71 @@ void ext_rollout(const ext_model *e, int T, const double *c, const double *G, do
             for (int j = 0; j < nx; ++j) s += Gk[i * nx + j] * xk[j];
             s = c[(size_t)k * nu + i] + s;
             uk[i] = s;
-            e->ctrl[i] = s;
+            D->ctrl[i] = s;
         }
         ext_step(e);
         double *xn = X + (size_t)(k + 1) * nx;
-        memcpy(xn, e->qpos, sizeof(double) * nq);
-        memcpy(xn + nq, e->qvel, sizeof(double) * nv);
+        memcpy(xn, D->qpos, sizeof(double) * nq);
+        memcpy(xn + nq, D->qvel, sizeof(double) * nv);
     }
 }
 
-/* Linearizer._step: one env step from (x, u) with the solver warm start, into out (nq + nv). */
+static void ext_set(const ext_model *e, const ext_data *D, const double *x, const double *u, const double *warm) {
+    memcpy(D->qpos, x, sizeof(double) * e->nq);
+    memcpy(D->qvel, x + e->nq, sizeof(double) * e->nv);
+    memcpy(D->ctrl, u, sizeof(double) * e->nu);
+    memcpy(D->warm, warm, sizeof(double) * e->nv);
+}
+
+static void ext_get(const ext_model *e, const ext_data *D, double *out) {
+    memcpy(out, D->qpos, sizeof(double) * e->nq);
+    memcpy(out + e->nq, D->qvel, sizeof(double) * e->nv);
+}
+
+/* Linearizer._step: one env step from (x, u) with the solver warm start, on the main data. */
 static void ext_step_from(const ext_model *e, const double *x, const double *u, const double *warm, double *out) {
-    memcpy(e->qpos, x, sizeof(double) * e->nq);
-    memcpy(e->qvel, x + e->nq, sizeof(double) * e->nv);
-    memcpy(e->ctrl, u, sizeof(double) * e->nu);
-    memcpy(e->warm, warm, sizeof(double) * e->nv);
-    ext_step(e);
-    memcpy(out, e->qpos, sizeof(double) * e->nq);
-    memcpy(out + e->nq, e->qvel, sizeof(double) * e->nv);
+    ext_set(e, &e->data, x, u, warm);
+    ext_substeps(e, &e->data, e->substeps);
+    ext_get(e, &e->data, out);
+}
+
+/* The same env step from (x with velocity v, u) when only the velocities (skip = 1) or only the
+ * controls (skip = 2) differ from the point whose position stage (and, for skip = 2, velocity
+ * stage) the aux data holds: the first substep skips those stages, as mjd_transitionFD does
+ * (mj_stepSkip); the others run on the main data. The aux data's position-stage results are
+ * left untouched (mj_step2 integrates qpos, qvel but recomputes no kinematics). */
+static void ext_step_skip(const ext_model *e, const double *x, const double *u, const double *warm, int skip,
+                          double *out) {
+    const ext_data *A = &e->aux, *D = &e->data;
+    ext_set(e, A, x, u, warm);
+    if (skip == 1) e->fwd_velocity(e->m, A->d);
+    ext_apply(e, A);
+    e->step2(e->m, A->d);
+    memcpy(D->qpos, A->qpos, sizeof(double) * e->nq);
+    memcpy(D->qvel, A->qvel, sizeof(double) * e->nv);
+    memcpy(D->ctrl, A->ctrl, sizeof(double) * e->nu);
+    memcpy(D->warm, A->warm, sizeof(double) * e->nv);
+    ext_substeps(e, D, e->substeps - 1);
+    ext_get(e, D, out);
 }
 
 /* Linearizer.__call__'s own finite differences: A (nx, nx), B (nx, nu) row-major, nx = nq + nv
  * (= 2 nv: hinge and slide joints only, checked by the caller); limited[j] != 0 where actuator
- * j is ctrllimited to [lo, hi]; work: 4 nx + 2 nu doubles. The data's time and applied forces
- * are the caller's (Linearizer._set); the laws rewrite the forces they own on every substep. */
+ * j is ctrllimited to [lo, hi]; work: 4 nx + 2 nu doubles. The same perturbations, one-sided
+ * rule at the control limits and divisions as the Python loop; the columns of B first, then
+ * those of the velocities (their first substeps reuse the aux data's stages computed once at
+ * (x, u): mj_step1 there), then the positions (full steps). The data's time and applied
+ * forces are the caller's (Linearizer._set); the laws rewrite the forces they own. */
 void ext_linearize(const ext_model *e, const double *x, const double *u, const double *warm, double eps,
                    int centred, const double *lo, const double *hi, const int *limited, double *A, double *B,
                    double *work) {
-    int nx = e->nq + e->nv, nu = e->nu;
+    int nq = e->nq, nx = e->nq + e->nv, nu = e->nu;
     double *base = work, *up = work + nx, *dn = work + 2 * nx, *xp = work + 3 * nx, *uu = work + 4 * nx;
-    if (!centred) ext_step_from(e, x, u, warm, base);
-    memcpy(xp, x, sizeof(double) * nx);
-    for (int i = 0; i < nx; ++i) {
-        xp[i] = x[i] + eps;
-        ext_step_from(e, xp, u, warm, up);
-        if (centred) {
-            xp[i] = x[i] - eps;
-            ext_step_from(e, xp, u, warm, dn);
-            for (int r = 0; r < nx; ++r) A[r * nx + i] = (up[r] - dn[r]) / (2 * eps);
-        } else {
-            for (int r = 0; r < nx; ++r) A[r * nx + i] = (up[r] - base[r]) / eps;
-        }
-        xp[i] = x[i];
-    }
     double *um = uu + nu;
-    for (int j = 0; j < nu; ++j) {
+    ext_set(e, &e->aux, x, u, warm);
+    e->step1(e->m, e->aux.d); /* the position and velocity stages at (x, u), kept in aux */
+    if (!centred) ext_step_skip(e, x, u, warm, 2, base);
+    for (int j = 0; j < nu; ++j) { /* controls: position and velocity stages reused */
         memcpy(uu, u, sizeof(double) * nu);
         memcpy(um, u, sizeof(double) * nu);
         uu[j] = u[j] + eps; /* as in Python: u + du, du[j] = eps */
@@ -399,23 +428,39 @@ void ext_linearize(const ext_model *e, const double *x, const double *u, const d
         int can_up = !(limited[j] && u[j] + eps > hi[j]);
         int can_down = !(limited[j] && u[j] - eps < lo[j]);
         if (!centred && can_up) {
-            ext_step_from(e, x, uu, warm, up);
+            ext_step_skip(e, x, uu, warm, 2, up);
             for (int r = 0; r < nx; ++r) B[r * nu + j] = (up[r] - base[r]) / eps;
         } else if (!centred) {
-            ext_step_from(e, x, um, warm, dn);
+            ext_step_skip(e, x, um, warm, 2, dn);
             for (int r = 0; r < nx; ++r) B[r * nu + j] = (base[r] - dn[r]) / eps;
         } else if (can_up && can_down) {
-            ext_step_from(e, x, uu, warm, up);
-            ext_step_from(e, x, um, warm, dn);
+            ext_step_skip(e, x, uu, warm, 2, up);
+            ext_step_skip(e, x, um, warm, 2, dn);
             for (int r = 0; r < nx; ++r) B[r * nu + j] = (up[r] - dn[r]) / (2 * eps);
         } else if (can_up) {
-            ext_step_from(e, x, uu, warm, up);
-            ext_step_from(e, x, u, warm, dn);
+            ext_step_skip(e, x, uu, warm, 2, up);
+            ext_step_skip(e, x, u, warm, 2, dn);
             for (int r = 0; r < nx; ++r) B[r * nu + j] = (up[r] - dn[r]) / eps;
         } else {
-            ext_step_from(e, x, u, warm, up);
-            ext_step_from(e, x, um, warm, dn);
+            ext_step_skip(e, x, u, warm, 2, up);
+            ext_step_skip(e, x, um, warm, 2, dn);
             for (int r = 0; r < nx; ++r) B[r * nu + j] = (up[r] - dn[r]) / eps;
         }
+    }
+    memcpy(xp, x, sizeof(double) * nx);
+    for (int i = nx - 1; i >= 0; --i) { /* velocities (position stage reused), then positions */
+        int skip = i >= nq ? 1 : 0;
+        xp[i] = x[i] + eps;
+        if (skip) ext_step_skip(e, xp, u, warm, 1, up);
+        else ext_step_from(e, xp, u, warm, up);
+        if (centred) {
+            xp[i] = x[i] - eps;
+            if (skip) ext_step_skip(e, xp, u, warm, 1, dn);
+            else ext_step_from(e, xp, u, warm, dn);
+            for (int r = 0; r < nx; ++r) A[r * nx + i] = (up[r] - dn[r]) / (2 * eps);
+        } else {
+            for (int r = 0; r < nx; ++r) A[r * nx + i] = (up[r] - base[r]) / eps;
+        }
+        xp[i] = x[i];
     }
 }

@@ -193,18 +193,37 @@ class NativeRollout:
 MAX_FEET, MAX_STOPS = 8, 4
 
 
+class _ExtData(ctypes.Structure):
+    """``ext_data`` of native.c: one MjData's address and the arrays the laws use."""
+
+    _fields_ = [("d", ctypes.c_void_p)] + [(n, ctypes.POINTER(ctypes.c_double))
+                                          for n in ("qpos", "qvel", "ctrl", "warm", "site_xpos", "xipos", "xfrc", "qfrc")]
+
+
 class _ExtModel(ctypes.Structure):
     """``ext_model`` of native.c (the same field order and types)."""
 
-    _fields_ = ([(n, ctypes.c_void_p) for n in ("step1", "step2", "objvel", "m", "d")]
-                + [(n, ctypes.POINTER(ctypes.c_double))
-                   for n in ("qpos", "qvel", "ctrl", "warm", "site_xpos", "xipos", "xfrc", "qfrc")]
+    _fields_ = ([(n, ctypes.c_void_p) for n in ("step1", "step2", "fwd_velocity", "objvel", "m")]
+                + [("data", _ExtData), ("aux", _ExtData)]
                 + [(n, ctypes.c_int) for n in ("nq", "nv", "nu", "substeps", "nfeet", "law", "nstops")]
                 + [("site", ctypes.c_int * MAX_FEET), ("body", ctypes.c_int * MAX_FEET),
                    ("radius", ctypes.c_double * MAX_FEET), ("mu", ctypes.c_double * MAX_FEET)]
                 + [(n, ctypes.c_double) for n in ("f0", "kappa", "upsilon_hat", "dissipation", "smoothing", "k", "b")]
                 + [("stop_qadr", ctypes.c_int * MAX_STOPS), ("stop_dadr", ctypes.c_int * MAX_STOPS),
                    ("stop", (ctypes.c_double * 5) * MAX_STOPS)])
+
+
+def _ext_data(d) -> _ExtData:
+    out = _ExtData()
+    out.d = d._address
+    for name, arr in (("qpos", d.qpos), ("qvel", d.qvel), ("ctrl", d.ctrl), ("warm", d.qacc_warmstart),
+                      ("site_xpos", d.site_xpos), ("xipos", d.xipos), ("xfrc", d.xfrc_applied),
+                      ("qfrc", d.qfrc_applied)):
+        setattr(out, name, _ptr(arr))
+    return out
+
+
+_EXT_FUNCTIONS = ("mj_step1", "mj_step2", "mj_fwdVelocity", "mj_objectVelocity")
 
 
 def external_support(contact, m) -> str | None:
@@ -223,7 +242,7 @@ def external_support(contact, m) -> str | None:
     lib = library()
     if lib is None:
         return _status
-    if any(mujoco_function(f) is None for f in ("mj_step1", "mj_step2", "mj_objectVelocity")):
+    if any(mujoco_function(f) is None for f in _EXT_FUNCTIONS):
         return "libmujoco not found"
     if lib.ext_model_size() != ctypes.sizeof(_ExtModel):
         return "ext_model layouts of native.c and native.py differ"
@@ -234,9 +253,15 @@ class NativeExternal:
     """One env step of an external-force ground variant in C (``ext_step`` of native.c), its
     closed-loop rollout and its finite-difference linearisation, on one (MjModel, MjData):
     the same steps as ``substeps`` × ``mj_step1`` / ``contact.apply`` / ``mj_step2`` to
-    rounding. Raises RuntimeError when :func:`external_support` gives a reason."""
+    rounding. Raises RuntimeError when :func:`external_support` gives a reason.
+
+    The linearisation also uses a second, private MjData (``aux``): it holds the position and
+    velocity stages of the first substep at the linearisation point, which the velocity and
+    control perturbations reuse (MuJoCo's own ``mjd_transitionFD`` skips the same stages)."""
 
     def __init__(self, contact, m, d):
+        import mujoco
+
         from assets.mjcf_spec import DISSIPATION_SMOOTHING
 
         why = external_support(contact, m)
@@ -244,13 +269,11 @@ class NativeExternal:
             raise RuntimeError(f"the C external step is unavailable: {why}")
         self.lib = library()
         self.m, self.d = m, d  # kept alive while the C side holds their pointers
+        self.aux = mujoco.MjData(m)
         e = self.e = _ExtModel()
-        e.step1, e.step2, e.objvel = (mujoco_function(f) for f in ("mj_step1", "mj_step2", "mj_objectVelocity"))
-        e.m, e.d = m._address, d._address
-        for name, arr in (("qpos", d.qpos), ("qvel", d.qvel), ("ctrl", d.ctrl), ("warm", d.qacc_warmstart),
-                          ("site_xpos", d.site_xpos), ("xipos", d.xipos), ("xfrc", d.xfrc_applied),
-                          ("qfrc", d.qfrc_applied)):
-            setattr(e, name, _ptr(arr))
+        e.step1, e.step2, e.fwd_velocity, e.objvel = (mujoco_function(f) for f in _EXT_FUNCTIONS)
+        e.m = m._address
+        e.data, e.aux = _ext_data(d), _ext_data(self.aux)
         e.nq, e.nv, e.nu, e.substeps = m.nq, m.nv, m.nu, int(contact.substeps)
         e.nfeet = len(contact.site_ids)
         for i, (s, b) in enumerate(zip(contact.site_ids, contact.body_ids)):
