@@ -32,11 +32,12 @@ Settings. Every constant is in one :class:`MPCSettings`; ``preset`` picks a name
   tolerances of it (it is the same simulator), so only the new tail is simulated; the solver
   constants :data:`.ilqr_solver.MPC_SETTINGS` (α ∈ {1, ½, ¼}, one μ increase per iteration, then
   the warm start is kept — the next re-plan is 10 ms away); Jacobians by forward differences
-  (``fd_centred=False``: nx + nu + 1 steps instead of 2 (nx + nu); over the 18 replays from
-  five starts each 12.6 successes of 18 against 13.4 with centred ones, a difference within
-  the replays' chance, and median final error 8.7 against 10.1 mm; docs/results
-  ``mpc_quality``). Its backward pass, its rollout loop and (on the external-force variants)
-  its linearisations run in C (:mod:`.native`). Speeds: docs/results ``mpc_speed``.
+  (``fd_centred=False``: nx + nu + 1 steps instead of 2 (nx + nu); with the CoM tolerance of
+  5 cm, over the 18 replays from five starts each, 13.0 successes of 18 against 13.2 with
+  centred ones, a difference within the replays' chance; docs/results ``mpc_quality``); the
+  CoM tracked within 2 cm instead of the other controllers' 5 (:data:`MPC_WEIGHTS`). Its
+  backward pass, its rollout loop and (on the external-force variants) its linearisations
+  run in C (:mod:`.native`). Speeds: docs/results ``mpc_speed``.
 * ``legacy`` — the original algorithm, kept to time the new one against it in one run
   (``benchmarks.bench_replay --mpc-presets legacy,default``): rollouts as env steps through
   :func:`validate.rollout.simulate`, every step re-linearised every iteration by centred
@@ -160,13 +161,23 @@ class MPCSettings:
             raise ValueError(f"mpc budget_s must be a positive number of seconds or None, got {self.budget_s!r}")
 
 
+#: the tracking tolerances of ``default`` and ``fast`` that differ from the controllers' shared
+#: ones (tracking.DEFAULT_WEIGHTS): the CoM position within 2 cm instead of 5. With 5 cm the MPC
+#: settled 1-3 cm from the goal, a steady compromise with the other states' tolerances (16 mm
+#: planar, 33 mm 3D hopper under ``spring_damper``, identical from every start). Measured over
+#: the 18 replays from five starts each (benchmarks.mpc_quality, 2026-12-18): median final
+#: error over all starts 8.0 / 6.1 / 4.0 mm with 5 / 3 / 2 cm; successes 13.0 / 9.2 / 13.2 of
+#: 18 — the counts swing with the setting by more than their chance (±0.6), the errors fall
+#: steadily (docs/results ``mpc_quality``)
+MPC_WEIGHTS = {"base_pos": 0.02}
+
 #: named settings: ``legacy`` the original MPC, ``default`` the fast one (module docstring)
 PRESETS: dict[str, MPCSettings] = {
     "legacy": MPCSettings(),
     "default": MPCSettings(dynamics="direct", relinearize_tol=0.1, prediction_tol=1e-3, solver=MPC_SETTINGS,
-                           fd_centred=False),
+                           fd_centred=False, weights=dict(MPC_WEIGHTS)),
     "fast": MPCSettings(dynamics="direct", relinearize_tol=0.1, prediction_tol=1e-3, solver=MPC_SETTINGS,
-                        model_steps=5, fd_centred=False),
+                        model_steps=5, fd_centred=False, weights=dict(MPC_WEIGHTS)),
 }
 DEFAULT_PRESET = "default"
 
