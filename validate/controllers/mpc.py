@@ -45,10 +45,10 @@ Settings. Every constant is in one :class:`MPCSettings`; ``preset`` picks a name
   :data:`.ilqr_solver.MPC_LEGACY_SETTINGS` (α down to 1/64, μ ≤ 1e8, plain decrease).
 * ``fast`` — ``default`` on a coarser model: on the MuJoCo-contact variants one model step is
   ``model_steps`` = 5 simulation steps (10 ms; the 0.3-s horizon is 30 steps, re-planned every
-  model step). Measured on the task-default plans: 2.4–4.1× real time under ``mujoco`` but
-  8.4 successes of 18 over five starts against ``default``'s 12.6, and a biped that falls
-  under ``mujoco_stiff``, whose 5-ms contact time constant the 10-ms model cannot represent.
-  Not the default for that reason. A 4-ms model (``model_steps=2``, ``replan=4``) was measured
+  model step). Measured on the task-default plans: 2.0–4.0× real time under ``mujoco`` but
+  11.0 successes of 18 over five starts against ``default``'s 13.2 (the 3D hopper at rest in
+  2.4 of 6 against 5.0; the biped under ``mujoco_stiff``, whose 5-ms contact time constant
+  the 10-ms model cannot represent, from 2 of 5 starts). Not the default for that reason. A 4-ms model (``model_steps=2``, ``replan=4``) was measured
   too: 9 of 18 against 11 on the same (50-node 3D) plans, the biped falling under
   ``mujoco_stiff`` again.
 
