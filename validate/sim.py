@@ -224,7 +224,7 @@ class Linearizer:
       ``mj_step1`` / ``contact.apply`` / ``mj_step2``) is differenced here with the same centred
       scheme and step ``FD_EPS``. (On a MuJoCo variant the two agree to ~1e-6: tested.)
       ``native=True`` runs these differences in C (validate.controllers.native.NativeExternal,
-      2.8-5× faster, equal to the Python loop here: tested) where the C laws apply.
+      3-4× faster, equal to the Python loop here: tested) where the C laws apply.
 
     Works on a private ``MjData``; the environment's own data is untouched.
     """
