@@ -1,6 +1,7 @@
 """The MPC's C kernels against their Python / NumPy references, per robot, in one run.
 
     python -m benchmarks.bench_native [--robots planar_hopper,hopper3d,biped] [--repeats 7] [--json]
+                                      [--table docs/results/native_kernels.json --measured TEXT]
 
 Per robot, each timed ``--repeats`` times (median reported, with the ratio reference / C of
 the same run):
@@ -105,11 +106,35 @@ def _fmt(row: dict) -> str:
     return "  ".join(parts)
 
 
+COLUMNS = (("backward_pass_ms", "backward pass [ms]"), ("rollout_us_per_step_mujoco", "rollout, mujoco [µs/step]"),
+           ("rollout_us_per_step_smooth", "rollout, smooth [µs/step]"), ("jacobian_us_smooth", "Jacobian, smooth [µs]"),
+           ("jacobian_us_spring_damper", "Jacobian, spring_damper [µs]"))
+
+
+def table(rows: list[dict], repeats: int, measured: str) -> dict:
+    """The results-doc table (scripts/results_doc.py) of a run: Python / NumPy → C (ratio)."""
+    from assets.provenance import versions_line
+
+    machine = f"{os.cpu_count()} cores"
+    diffs = [v["max_abs_diff"] for r in rows for v in r.values() if isinstance(v, dict) and "max_abs_diff" in v]
+    return {"title": "The MPC's C kernels against their Python / NumPy references (median of the repeats, same run)",
+            "source": {"command": f"python -m benchmarks.bench_native --repeats {repeats}", "measured": measured,
+                       "machine": machine, "versions": versions_line() + " (requirements/lock.txt)"},
+            "notes": ("Cells: reference → C (reference / C). The Jacobians are one env step by forward differences "
+                      f"(the MPC's); the largest entry-wise difference between the C and the Python matrices in this "
+                      f"run: {max(diffs):.1g}."),
+            "columns": ["robot", *(label for _, label in COLUMNS)],
+            "rows": [[r["robot"], *(f"{r[k]['reference']:.3g} → {r[k]['c']:.3g} ({r[k]['ratio']:.1f}×)" for k, _ in COLUMNS)]
+                     for r in rows]}
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="python -m benchmarks.bench_native", description=__doc__.splitlines()[0])
     parser.add_argument("--robots", default="planar_hopper,hopper3d,biped")
     parser.add_argument("--repeats", type=int, default=7)
     parser.add_argument("--json", action="store_true")
+    parser.add_argument("--table", default=None, help="also write this results-doc table (JSON)")
+    parser.add_argument("--measured", default="(date, commit, load)", help="the table's source note")
     args = parser.parse_args(argv)
     from envs import ENV_IDS
     from validate.controllers.native import native_status
@@ -130,6 +155,13 @@ def main(argv=None) -> int:
     for robot in robots:
         rows.append(bench_robot(robot, args.repeats))
         print(_fmt(rows[-1]), flush=True)
+    if args.table:
+        from pathlib import Path
+
+        from assets.outputs import write_text
+
+        write_text(Path(args.table), json.dumps(table(rows, args.repeats, args.measured), indent=1,
+                                                ensure_ascii=False) + "\n")
     if args.json:
         print(json.dumps({"rows": rows, "repeats": args.repeats, "load_average": os.getloadavg(),
                           "native": status}))

@@ -6,6 +6,7 @@ matched-model test. Bounds asserted here are the ones measured (see the module's
 """
 from __future__ import annotations
 
+import dataclasses
 import json
 import subprocess
 import sys
@@ -228,8 +229,9 @@ def test_mpc_brings_the_default_plan_to_its_goal_under_mujoco(plan_default):
     fall says little). Whether MPC stands at t_f flips under start perturbations of 1e-9
     (docs/results ``mpc_quality``), so the bar is held over the plan's own start and two
     perturbed ones: all three end within 5 cm without falling and following the plan (base
-    RMSE < 6 cm), and at least one stands (measured with the default preset: 6.5 / 4.8 /
-    4.5 mm from the goal, the second one standing; the others still rock on the foot)."""
+    RMSE < 6 cm), and at least one stands (measured with the default preset: 6.8 / 5.0 /
+    3.4 mm from the goal, all three standing; with ``precise``, 6.5 / 4.8 / 4.5 mm and only
+    the second standing, the others still rocking on the foot)."""
     runs = [replay(plan_default, "mpc", "mujoco", stop_on_divergence=False, start_noise=noise, seed=seed)
             for seed, noise in ((0, 0.0), (1, 1e-9), (2, 1e-9))]
     for run in runs:
@@ -246,10 +248,10 @@ def test_mpc_brings_the_default_plan_to_its_goal_under_mujoco(plan_default):
 def test_fast_mpc_on_a_coarse_model_still_reaches_the_goal(plan_default):
     """The ``fast`` preset plans on a 10-ms model (5 simulation steps per model step, 30 steps
     per 0.3-s horizon, forward differences) and still brings the default plan to its goal under
-    ``mujoco`` without falling (measured 3 mm, standing). Over the 18 replays it stands less
-    often than ``default`` (docs/results ``mpc_quality``: 11.0 of 18 over five starts against
-    13.2; the biped stands under ``mujoco_stiff`` from 2 of 5 starts, the 3D hopper in 2.4 of
-    6 variants), which keeps it from being the default. A re-plan period that is not a whole
+    ``mujoco`` without falling (measured 12 mm). It does not end standing there: the base
+    still moves at t_f, the coarse model's weakness that keeps ``fast`` from being the
+    default (docs/results ``mpc_quality``: 8.8 of 18 over five starts against 13.0; the biped
+    falls under ``mujoco_stiff``, whose 5-ms contact the 10-ms model cannot represent). A re-plan period that is not a whole
     number of model steps is refused."""
     res = replay(plan_default, "mpc", "mujoco", controller_options={"preset": "fast"})
     m, info = res.metrics, res.info["controller"]
@@ -314,6 +316,9 @@ def test_mpc_presets_settings_and_stop_rules():
     assert legacy.solver.mu_max == 1e8 and legacy.solver.alphas[-1] == 2.0 ** -6 and legacy.solver.armijo is None
     s = mpc_settings("legacy", horizon=0.2, base_pos=0.1)
     assert s.horizon == 0.2 and s.weights == {"base_pos": 0.1}
+    precise = mpc_settings("precise", joint_pos=0.3)  # its CoM tolerance, merged with the caller's
+    assert precise.weights == {"base_pos": 0.02, "joint_pos": 0.3} and new.weights == {}
+    assert dataclasses.replace(precise, weights={}) == new
     with pytest.raises(ValueError, match="preset"):
         mpc_settings("fastest")
     assert get_controller("mpc").stop_rules(0.25).base_error_m is None

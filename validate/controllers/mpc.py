@@ -34,10 +34,12 @@ Settings. Every constant is in one :class:`MPCSettings`; ``preset`` picks a name
   the warm start is kept — the next re-plan is 10 ms away); Jacobians by forward differences
   (``fd_centred=False``: nx + nu + 1 steps instead of 2 (nx + nu); with the CoM tolerance of
   5 cm, over the 18 replays from five starts each, 13.0 successes of 18 against 13.2 with
-  centred ones, a difference within the replays' chance; docs/results ``mpc_quality``); the
-  CoM tracked within 2 cm instead of the other controllers' 5 (:data:`MPC_WEIGHTS`). Its
+  centred ones, a difference within the replays' chance; docs/results ``mpc_quality``). Its
   backward pass, its rollout loop and (on the external-force variants) its linearisations
   run in C (:mod:`.native`). Speeds: docs/results ``mpc_speed``.
+* ``precise`` — ``default`` with the CoM tracked within 2 cm instead of the shared 5
+  (:data:`PRECISE_WEIGHTS`): half the median final error, as many successes, but an earlier
+  fall of the planar hopper under ``mujoco_soft``.
 * ``legacy`` — the original algorithm, kept to time the new one against it in one run
   (``benchmarks.bench_replay --mpc-presets legacy,default``): rollouts as env steps through
   :func:`validate.rollout.simulate`, every step re-linearised every iteration by centred
@@ -45,10 +47,10 @@ Settings. Every constant is in one :class:`MPCSettings`; ``preset`` picks a name
   :data:`.ilqr_solver.MPC_LEGACY_SETTINGS` (α down to 1/64, μ ≤ 1e8, plain decrease).
 * ``fast`` — ``default`` on a coarser model: on the MuJoCo-contact variants one model step is
   ``model_steps`` = 5 simulation steps (10 ms; the 0.3-s horizon is 30 steps, re-planned every
-  model step). Measured on the task-default plans: 2.0–4.0× real time under ``mujoco`` but
-  11.0 successes of 18 over five starts against ``default``'s 13.2 (the 3D hopper at rest in
-  2.4 of 6 against 5.0; the biped under ``mujoco_stiff``, whose 5-ms contact time constant
-  the 10-ms model cannot represent, from 2 of 5 starts). Not the default for that reason. A 4-ms model (``model_steps=2``, ``replan=4``) was measured
+  model step). Measured on the task-default plans: 2.9–5.6× real time under ``mujoco`` but
+  8.8 successes of 18 over five starts against ``default``'s 13.0 (the 3D hopper at rest in
+  2.2 of 6 against 4.2), and a biped that falls under ``mujoco_stiff``, whose 5-ms contact
+  time constant the 10-ms model cannot represent. Not the default for that reason. A 4-ms model (``model_steps=2``, ``replan=4``) was measured
   too: 9 of 18 against 11 on the same (50-node 3D) plans, the biped falling under
   ``mujoco_stiff`` again.
 
@@ -161,23 +163,26 @@ class MPCSettings:
             raise ValueError(f"mpc budget_s must be a positive number of seconds or None, got {self.budget_s!r}")
 
 
-#: the tracking tolerances of ``default`` and ``fast`` that differ from the controllers' shared
+#: the tracking tolerances of the ``precise`` preset that differ from the controllers' shared
 #: ones (tracking.DEFAULT_WEIGHTS): the CoM position within 2 cm instead of 5. With 5 cm the MPC
-#: settled 1-3 cm from the goal, a steady compromise with the other states' tolerances (16 mm
+#: settles 1-3 cm from the goal, a steady compromise with the other states' tolerances (16 mm
 #: planar, 33 mm 3D hopper under ``spring_damper``, identical from every start). Measured over
 #: the 18 replays from five starts each (benchmarks.mpc_quality, 2026-12-18): median final
 #: error over all starts 8.0 / 6.1 / 4.0 mm with 5 / 3 / 2 cm; successes 13.0 / 9.2 / 13.2 of
-#: 18 — the counts swing with the setting by more than their chance (±0.6), the errors fall
-#: steadily (docs/results ``mpc_quality``)
-MPC_WEIGHTS = {"base_pos": 0.02}
+#: 18 (the counts swing with the setting by more than their chance, ±0.6). Not the default: at
+#: 2 cm the planar hopper under ``mujoco_soft`` falls at 0.66 s, before open loop (0.82 s),
+#: where at 5 cm MPC held it to 1.0-1.2 s (docs/results ``mpc_quality``)
+PRECISE_WEIGHTS = {"base_pos": 0.02}
 
 #: named settings: ``legacy`` the original MPC, ``default`` the fast one (module docstring)
 PRESETS: dict[str, MPCSettings] = {
     "legacy": MPCSettings(),
     "default": MPCSettings(dynamics="direct", relinearize_tol=0.1, prediction_tol=1e-3, solver=MPC_SETTINGS,
-                           fd_centred=False, weights=dict(MPC_WEIGHTS)),
+                           fd_centred=False),
     "fast": MPCSettings(dynamics="direct", relinearize_tol=0.1, prediction_tol=1e-3, solver=MPC_SETTINGS,
-                        model_steps=5, fd_centred=False, weights=dict(MPC_WEIGHTS)),
+                        model_steps=5, fd_centred=False),
+    "precise": MPCSettings(dynamics="direct", relinearize_tol=0.1, prediction_tol=1e-3, solver=MPC_SETTINGS,
+                           fd_centred=False, weights=dict(PRECISE_WEIGHTS)),
 }
 DEFAULT_PRESET = "default"
 
