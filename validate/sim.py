@@ -246,7 +246,7 @@ class Linearizer:
         #: ``native``: an external variant's differences in C (validate.controllers.native:
         #: the same steps and divisions, ~the same Jacobians to rounding) where supported
         self._ext = None
-        if native and env.contact.external and not force_own_fd:
+        if native and env.contact.external:
             from validate.controllers.native import NativeExternal, external_support
 
             if external_support(env.contact, self.m) is None:

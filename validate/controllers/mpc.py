@@ -50,9 +50,9 @@ Settings. Every constant is in one :class:`MPCSettings`; ``preset`` picks a name
   model step). Measured on the task-default plans: 2.9–5.6× real time under ``mujoco`` but
   8.8 successes of 18 over five starts against ``default``'s 13.0 (the 3D hopper at rest in
   2.2 of 6 against 4.2), and a biped that falls under ``mujoco_stiff``, whose 5-ms contact
-  time constant the 10-ms model cannot represent. Not the default for that reason. A 4-ms model (``model_steps=2``, ``replan=4``) was measured
-  too: 9 of 18 against 11 on the same (50-node 3D) plans, the biped falling under
-  ``mujoco_stiff`` again.
+  time constant the 10-ms model cannot represent. Not the default for that reason. A 4-ms
+  model (``model_steps=2``, ``replan=4``) was measured too: 9 of 18 against 11 on the same
+  (50-node 3D) plans, the biped falling under ``mujoco_stiff`` again.
 
 Tried and left off by default (single runs on the planar hopper during development, on a
 loaded machine; not in docs/results): re-planning every 10 steps (half the solves; ``mujoco_elliptic`` then falls), a looser

@@ -341,8 +341,6 @@ static void ext_substeps(const ext_model *e, const ext_data *D, int n) {
     }
 }
 
-/* One env step of the external variant on the main data's state and controls. */
-void ext_step(const ext_model *e) { ext_substeps(e, &e->data, e->substeps); }
 
 /* rollout() over env steps of the external variant, on the main data. */
 void ext_rollout(const ext_model *e, int T, const double *c, const double *G, double *X, double *U) {
@@ -358,7 +356,7 @@ void ext_rollout(const ext_model *e, int T, const double *c, const double *G, do
             uk[i] = s;
             D->ctrl[i] = s;
         }
-        ext_step(e);
+        ext_substeps(e, D, e->substeps);
         double *xn = X + (size_t)(k + 1) * nx;
         memcpy(xn, D->qpos, sizeof(double) * nq);
         memcpy(xn + nq, D->qvel, sizeof(double) * nv);

@@ -83,8 +83,6 @@ def _compile() -> ctypes.CDLL | None:
     lib.rollout.argtypes = [ctypes.c_void_p] * 3 + [p] * 3 + [ctypes.c_int] * 4 + [p] * 4
     lib.ext_model_size.restype = ctypes.c_int
     lib.ext_model_size.argtypes = []
-    lib.ext_step.restype = None
-    lib.ext_step.argtypes = [ctypes.c_void_p]
     lib.ext_rollout.restype = None
     lib.ext_rollout.argtypes = [ctypes.c_void_p, ctypes.c_int] + [p] * 4
     lib.ext_linearize.restype = None
@@ -158,9 +156,13 @@ def mujoco_function(name: str):
     return _mujoco_functions[name]
 
 
-def mj_step_pointer():
-    """The address of ``mj_step`` (:func:`mujoco_function`), or None."""
-    return mujoco_function("mj_step")
+def _rollout_arrays(nx: int, nu: int, c, G, X, U):
+    """The rollout's arrays as C expects them: X (T+1, nx) and U (T, nu) C-contiguous (written in
+    place), c (T, nu) and G (T, nu, nx) as contiguous float64 copies if needed."""
+    T = U.shape[0]
+    if X.shape != (T + 1, nx) or not (X.flags.c_contiguous and U.flags.c_contiguous):
+        raise ValueError(f"the C rollout needs C-contiguous X ({T + 1}, {nx}) and U ({T}, {nu})")
+    return np.ascontiguousarray(c, dtype=float), np.ascontiguousarray(G, dtype=float)
 
 
 class NativeRollout:
@@ -169,7 +171,7 @@ class NativeRollout:
     taken once here (an MjData's arrays do not move), not on every rollout of the MPC."""
 
     def __init__(self, m, d):
-        self.lib, step = library(), mj_step_pointer()
+        self.lib, step = library(), mujoco_function("mj_step")
         if self.lib is None or step is None:
             raise RuntimeError(f"the C rollout is unavailable: {_status if self.lib is None else 'libmujoco not found'}")
         self.nx, self.nu = m.nq + m.nv, m.nu
@@ -177,16 +179,13 @@ class NativeRollout:
 
     @staticmethod
     def available() -> bool:
-        return library() is not None and mj_step_pointer() is not None
+        return library() is not None and mujoco_function("mj_step") is not None
 
     def __call__(self, c: np.ndarray, G: np.ndarray, X: np.ndarray, U: np.ndarray) -> None:
         """Fill X (T+1, nq+nv; X[0] given, the data already holding it) and U (T, nu) from
         c (T, nu) and G (T, nu, nx); all C-contiguous float64."""
         T = U.shape[0]
-        if X.shape != (T + 1, self.nx) or not (X.flags.c_contiguous and U.flags.c_contiguous):
-            raise ValueError(f"the C rollout needs C-contiguous X ({T + 1}, {self.nx}) and U ({T}, {self.nu})")
-        c = np.ascontiguousarray(c, dtype=float)
-        G = np.ascontiguousarray(G, dtype=float)
+        c, G = _rollout_arrays(self.nx, self.nu, c, G, X, U)
         self.lib.rollout(*self._fixed, T, _ptr(c), _ptr(G), _ptr(X), _ptr(U))
 
 
@@ -250,30 +249,28 @@ def external_support(contact, m) -> str | None:
 
 
 class NativeExternal:
-    """One env step of an external-force ground variant in C (``ext_step`` of native.c), its
-    closed-loop rollout and its finite-difference linearisation, on one (MjModel, MjData):
+    """The closed-loop rollout of an external-force ground variant in C (``ext_rollout`` of
+    native.c) and the finite-difference linearisation of one env step, on one (MjModel, MjData):
     the same steps as ``substeps`` × ``mj_step1`` / ``contact.apply`` / ``mj_step2`` to
     rounding. Raises RuntimeError when :func:`external_support` gives a reason.
 
-    The linearisation also uses a second, private MjData (``aux``): it holds the position and
-    velocity stages of the first substep at the linearisation point, which the velocity and
-    control perturbations reuse (MuJoCo's own ``mjd_transitionFD`` skips the same stages)."""
+    The linearisation also uses a second, private MjData (``aux``, made on its first call: a
+    rollout-only instance never needs it): it holds the position and velocity stages of the
+    first substep at the linearisation point, which the velocity and control perturbations
+    reuse (MuJoCo's own ``mjd_transitionFD`` skips the same stages)."""
 
     def __init__(self, contact, m, d):
-        import mujoco
-
         from assets.mjcf_spec import DISSIPATION_SMOOTHING
 
         why = external_support(contact, m)
         if why is not None:
             raise RuntimeError(f"the C external step is unavailable: {why}")
         self.lib = library()
-        self.m, self.d = m, d  # kept alive while the C side holds their pointers
-        self.aux = mujoco.MjData(m)
+        self.m, self.d, self.aux = m, d, None  # kept alive while the C side holds their pointers
         e = self.e = _ExtModel()
         e.step1, e.step2, e.fwd_velocity, e.objvel = (mujoco_function(f) for f in _EXT_FUNCTIONS)
         e.m = m._address
-        e.data, e.aux = _ext_data(d), _ext_data(self.aux)
+        e.data = _ext_data(d)
         e.nq, e.nv, e.nu, e.substeps = m.nq, m.nv, m.nu, int(contact.substeps)
         e.nfeet = len(contact.site_ids)
         for i, (s, b) in enumerate(zip(contact.site_ids, contact.body_ids)):
@@ -297,22 +294,20 @@ class NativeExternal:
         self._limited = np.ascontiguousarray(m.actuator_ctrllimited, dtype=np.intc)
         self._work = np.empty(4 * self.nx + 2 * self.nu)
 
-    def step(self) -> None:
-        """One env step from the data's state and controls."""
-        self.lib.ext_step(self._ref)
-
     def rollout(self, c: np.ndarray, G: np.ndarray, X: np.ndarray, U: np.ndarray) -> None:
         """As :meth:`NativeRollout.__call__`, over env steps of the variant."""
         T = U.shape[0]
-        if X.shape != (T + 1, self.nx) or not (X.flags.c_contiguous and U.flags.c_contiguous):
-            raise ValueError(f"the C rollout needs C-contiguous X ({T + 1}, {self.nx}) and U ({T}, {self.nu})")
-        c = np.ascontiguousarray(c, dtype=float)
-        G = np.ascontiguousarray(G, dtype=float)
+        c, G = _rollout_arrays(self.nx, self.nu, c, G, X, U)
         self.lib.ext_rollout(self._ref, T, _ptr(c), _ptr(G), _ptr(X), _ptr(U))
 
     def linearize(self, x, u, warm, eps: float, centred: bool):
         """(A (nx, nx), B (nx, nu)) of one env step at (x, u) with the contact solver's warm start
         ``warm`` (nv), by the differences of :class:`validate.sim.Linearizer`."""
+        if self.aux is None:
+            import mujoco
+
+            self.aux = mujoco.MjData(self.m)
+            self.e.aux = _ext_data(self.aux)
         x, u, warm = (np.ascontiguousarray(a, dtype=float) for a in (x, u, warm))
         A = np.empty((self.nx, self.nx))
         B = np.empty((self.nx, self.nu))
