@@ -373,6 +373,42 @@ def test_c_rollout_equals_the_python_loop(plan_default):
     assert fast.native and not ref.native
     (X1, U1), (X0, U0) = fast.rollout(X[0], X, u, np.zeros_like(u), G, 0.5), ref.rollout(X[0], X, u, np.zeros_like(u), G, 0.5)
     assert np.abs(X0[-1] - X[0]).max() > 0.1  # it went somewhere
+    assert np.abs(X1 - X0).max() <= 1e-12 * max(1.0, np.abs(X0).max()) and np.abs(U1 - U0).max() <= 1e-12
+
+
+@pytest.mark.parametrize("variant", ["mujoco", "smooth"])
+def test_c_rollout_abandons_only_runs_that_cannot_be_accepted(plan_default, variant):
+    """A line-search rollout with ``stop_above=(problem, J)`` (the C loops of both the MuJoCo and
+    the external variants) stops exactly at the first step whose cumulative stage cost exceeds
+    J, and returns None; with J the run's own full cost it is not stopped and is the unbounded
+    run bit for bit — so the MPC's line search accepts and rejects the same candidates."""
+    from validate.controllers.dynamics import DirectDynamics
+    from validate.controllers.ilqr_solver import ILQRProblem
+    from validate.controllers.tracking import TrackingCost
+
+    env = make_env("planar_hopper", variant, goal=plan_default.meta.get("goal"))
+    T = 150
+    q, v, u = plan_default.sample(np.arange(T + 1) * env.dt)
+    X = np.hstack((q, v))
+    Qk, R, Qf = TrackingCost().matrices(env.model, X, env.dt)
+    lo, hi = env.model.actuator_ctrlrange.T.copy()
+    problem = ILQRProblem(X, u[:T], Qk[:T], R, Qf, X[T], lo, hi)
+    G = 0.1 * np.random.default_rng(0).standard_normal((T, u.shape[1], X.shape[1]))
+    dyn = DirectDynamics(env, 200, np.ones(X.shape[1]), np.ones(u.shape[1]))
+    assert dyn.native
+    args = (X[0], X, u[:T], np.zeros((T, u.shape[1])), G, 0.5)
+    X1, U1 = dyn.rollout(*args)
+    J = problem.cost(X1, U1)
+    ex, eu = X1[:T] - X[:T], U1 - u[:T]
+    stage = np.cumsum(0.5 * np.einsum("ki,kij,kj->k", ex, Qk[:T], ex) + 0.5 * np.einsum("ki,ij,kj->k", eu, R, eu))
+    assert 0 < stage[-1] < J  # the terminal cost is positive: the full cost is not a stage bound
+    X2, U2 = dyn.rollout(*args, stop_above=(problem, J))
+    assert np.array_equal(X2, X1) and np.array_equal(U2, U1) and dyn.abandoned == 0
+    bound = stage[59]  # the cost of the first 60 steps: the run must stop at step 60 or just after
+    first = int(np.argmax(stage > bound * (1 + 1e-9)))
+    steps = dyn.steps
+    assert dyn.rollout(*args, stop_above=(problem, bound)) == (None, None)
+    assert dyn.steps - steps == first and 60 <= first < T and dyn.abandoned == 1
 
 
 @pytest.mark.parametrize("variant", ["smooth", "spring_damper"])

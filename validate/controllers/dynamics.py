@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from validate.controllers.lqr import linearize_along
-from validate.controllers.native import NativeExternal, NativeRollout, external_support
+from validate.controllers.native import NativeExternal, NativeRollout, external_support, stage_bound
 from validate.rollout import StopRules, simulate
 from validate.sim import FD_EPS, Linearizer
 
@@ -37,7 +37,9 @@ class EnvDynamics:
         self.lin = Linearizer(env, eps=eps)
         self.every = int(every)
 
-    def rollout(self, x0, Xn, Un, d, G, alpha):
+    def rollout(self, x0, Xn, Un, d, G, alpha, stop_above=None):
+        """As :meth:`DirectDynamics.rollout`; ``stop_above`` is ignored (the legacy MPC's
+        original algorithm simulates every candidate in full)."""
         env = self.env
         T, nv = Un.shape[0], env.model.nv
         env.reset(seed=0)
@@ -117,9 +119,20 @@ class DirectDynamics:
         self.A = np.zeros((n_steps, nx, nx))
         self.B = np.zeros((n_steps, nx, self.nu))
         self.rollout_s = self.linearize_s = 0.0
-        self.rollouts = self.steps = self.linearized = self.reused = 0
+        self.rollouts = self.steps = self.linearized = self.reused = self.abandoned = 0
 
-    def rollout(self, x0, Xn, Un, d, G, alpha):
+    def rollout(self, x0, Xn, Un, d, G, alpha, stop_above=None):
+        """The closed-loop run u_k = Un_k + α d_k + G_k (x_k − Xn_k) from x0: (X (T+1, nx),
+        U (T, nu)), or (None, None) when the simulation broke (MuJoCo warning, non-finite state).
+
+        ``stop_above`` = (problem, J), for a line-search candidate: the C loops stop the run,
+        and (None, None) is returned, once the stage cost of the steps so far exceeds J (with a
+        1e-9 relative margin for the summation order). The stage costs are non-negative, so
+        such a run's full cost exceeds J too and the line search would reject it: the decisions
+        are those of the full run. The Python fallback simulates every run in full. Measured on
+        the task-default plans under ``mujoco``: 93 % of the MPC's candidates are rejected
+        (planar hopper), and a quarter of their steps (planar), a fifth (biped) come after that
+        point; none for the 3D hopper, whose rejected runs lose only in the terminal cost."""
         import time
 
         t0 = time.perf_counter()
@@ -137,8 +150,15 @@ class DirectDynamics:
         ctrl = dd.ctrl
         step, step1, step2, apply, n = mj.mj_step, mj.mj_step1, mj.mj_step2, self.apply, self.substeps
         get_state, spec = mj.mj_getState, self._spec
+        done = T
         if self.native:  # the same loop in C (validate/controllers/native.py), MuJoCo's own steps
-            self._rollout_c(c, G, X, U)
+            bound = arrays = None
+            if stop_above is not None:
+                problem, J = stop_above
+                bound, arrays = stage_bound(T, 2 * nv, problem.Xr, problem.Ur, problem.Qk, problem.R,
+                                            self.lo, self.hi, J * (1.0 + 1e-9))
+            done = self._rollout_c(c, G, X, U, bound)
+            del arrays
         elif self.external:
             for k in range(T):
                 u = U[k] = c[k] + G[k] @ X[k]
@@ -154,10 +174,11 @@ class DirectDynamics:
                 ctrl[:] = u
                 step(m, dd)
                 get_state(m, dd, X[k + 1], spec)
-        np.clip(U, self.lo, self.hi, out=U)
         self.rollouts += 1
-        self.steps += T
-        ok = not any(w.number for w in self._warnings) and np.isfinite(X).all()
+        self.steps += done
+        self.abandoned += done < T
+        np.clip(U, self.lo, self.hi, out=U)
+        ok = done == T and not any(w.number for w in self._warnings) and np.isfinite(X).all()
         self.rollout_s += time.perf_counter() - t0
         if not ok:
             return None, None

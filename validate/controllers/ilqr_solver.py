@@ -67,6 +67,8 @@ class ILQRSettings:
     mu_decrease: float = 3.0
     alphas: tuple = ALPHAS
     armijo: float | None = 1e-4
+    #: let the dynamics abandon a line-search rollout once its stage cost exceeds the nominal's
+    abandon: bool = False
     tol: float | None = 1e-4
     #: μ increases within one iteration before it gives up (None: until ``mu_max``)
     retries: int | None = None
@@ -80,8 +82,9 @@ REFINE_SETTINGS = ILQRSettings()
 #: the receding-horizon solves of the original ``mpc`` (preset ``legacy``)
 MPC_LEGACY_SETTINGS = ILQRSettings(mu_max=1e8, armijo=None, tol=None, native=False)
 #: the receding-horizon solves of the new ``mpc`` (preset ``default``): a short line search and
-#: an early give-up — the next re-plan comes 10 ms later, from a better warm start
-MPC_SETTINGS = ILQRSettings(mu_max=1e8, alphas=(1.0, 0.5, 0.25), armijo=None, tol=None, retries=1)
+#: an early give-up — the next re-plan comes 10 ms later, from a better warm start; candidates
+#: that cannot win are abandoned mid-rollout (``abandon``; the same decisions)
+MPC_SETTINGS = ILQRSettings(mu_max=1e8, alphas=(1.0, 0.5, 0.25), armijo=None, tol=None, retries=1, abandon=True)
 
 
 @dataclass
@@ -210,7 +213,9 @@ def solve(dynamics, problem: ILQRProblem, x0, X, U, J: float, G, iterations: int
                 continue
             d, Gn, (l1, l2) = back
             for alpha in s.alphas:
-                Xn, Un = dynamics.rollout(x0, X, U, d, Gn, alpha)
+                # a candidate whose stage cost alone reaches J cannot be accepted: the dynamics
+                # may abandon it early (DirectDynamics.rollout)
+                Xn, Un = dynamics.rollout(x0, X, U, d, Gn, alpha, stop_above=(problem, J) if s.abandon else None)
                 nroll += 1
                 Jn = np.inf if Xn is None else problem.cost(Xn, Un)
                 expected = -(alpha * l1 + alpha**2 * l2)

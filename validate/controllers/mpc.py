@@ -68,7 +68,10 @@ overran it late, from the step at which it would have finished in real time (the
 solution goes on meanwhile) — its effect on the replay is then measured, not assumed.
 ``describe()`` reports solves, per-solve wall-clock percentiles (p50, p90, max), deadline misses,
 the largest lateness in steps, and for ``direct`` the time in rollouts, derivatives and the rest
-(backward pass and bookkeeping: Python), with the counts of linearised and reused steps.
+(backward pass and bookkeeping: Python), with the counts of linearised and reused steps and of
+line-search rollouts abandoned early (:meth:`.dynamics.DirectDynamics.rollout` ``stop_above``:
+a candidate whose stage cost already exceeds the nominal's cannot be accepted; the C loops
+stop it there, the line search's decisions unchanged).
 
 Stop rule: MPC re-plans from the measured state toward the plan's end, so it may leave the
 plan's path on its way; :attr:`MPC.follows_plan` is False and a replay stops it only for a fall
@@ -372,7 +375,7 @@ class MPC(Controller):
             out.update(rollout_s=dyn.rollout_s, linearize_s=dyn.linearize_s,
                        other_s=self.solve_time_s - dyn.rollout_s - dyn.linearize_s,
                        rollouts=dyn.rollouts, rollout_steps=dyn.steps, linearized_steps=dyn.linearized,
-                       reused_linearizations=dyn.reused)
+                       reused_linearizations=dyn.reused, abandoned_rollouts=dyn.abandoned)
         return out
 
     def describe(self):

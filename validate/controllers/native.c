@@ -219,33 +219,79 @@ int backward_pass(int T, int nx, int nu,
     return 0;
 }
 
+/* The stage cost of one step for a rollout's early stop: ½ (x − x̄)ᵀ Q (x − x̄) + ½ (ū − ū_ref)ᵀ R (ū − ū_ref),
+ * with ū the control clipped to [lo, hi] (as the caller clips U before it prices a run). The
+ * bound's arrays: Xr (T, nx), Ur (T, nu), Qk (T, nx, nx), R (nu, nu), lo, hi (nu). */
+typedef struct {
+    const double *Xr, *Ur, *Qk, *R, *lo, *hi;
+    double bound;
+} stage_bound;
+
+#define MAX_NX 64 /* the bound's state size limit (native.py checks it) */
+static double stage_term(const stage_bound *b, int nx, int nu, int k, const double *xk, const double *uk) {
+    double ex[MAX_NX], eu[MAX_NU], q = 0.0, r = 0.0;
+    const double *xr = b->Xr + (size_t)k * nx, *ur = b->Ur + (size_t)k * nu, *Q = b->Qk + (size_t)k * nx * nx;
+    for (int i = 0; i < nx; ++i) ex[i] = xk[i] - xr[i];
+    for (int i = 0; i < nu; ++i) {
+        double u = uk[i] < b->lo[i] ? b->lo[i] : (uk[i] > b->hi[i] ? b->hi[i] : uk[i]);
+        eu[i] = u - ur[i];
+    }
+    for (int i = 0; i < nx; ++i) {
+        double s = 0.0;
+        for (int j = 0; j < nx; ++j) s += Q[i * nx + j] * ex[j];
+        q += ex[i] * s;
+    }
+    for (int i = 0; i < nu; ++i) {
+        double s = 0.0;
+        for (int j = 0; j < nu; ++j) s += b->R[i * nu + j] * eu[j];
+        r += eu[i] * s;
+    }
+    return 0.5 * (q + r);
+}
+
+/* u_k = c_k + G_k x_k into uk and ctrl: G_k x_k first, then + c_k (the NumPy loop's order). */
+static void feedback(int nx, int nu, int k, const double *c, const double *G, const double *xk, double *uk,
+                     double *ctrl) {
+    const double *Gk = G + (size_t)k * nu * nx;
+    for (int i = 0; i < nu; ++i) {
+        double s = 0.0;
+        for (int j = 0; j < nx; ++j) s += Gk[i * nx + j] * xk[j];
+        s = c[(size_t)k * nu + i] + s;
+        uk[i] = s;
+        ctrl[i] = s;
+    }
+}
+
 /* The closed-loop rollout of validate/controllers/dynamics.py (DirectDynamics.rollout) on a
  * MuJoCo-contact variant: u_k = c_k + G_k x_k, then one mj_step, x_{k+1} = (qpos, qvel).
  * mj_step is MuJoCo's own, called through the pointer `step` (libmujoco, already loaded by the
  * bindings), on the model and data of the caller's MjModel / MjData; qpos, qvel and ctrl are
  * that MjData's arrays. c (T, nu), G (T, nu, nx), X (T+1, nx) with X[0] set, U (T, nu);
  * nx = nq + nv. MuJoCo clamps ctrl to ctrlrange itself; the caller clips U and checks
- * warnings and finiteness afterwards. */
+ * warnings and finiteness afterwards. With a bound (`b` not NULL) the run stops before step k
+ * once the stage cost of steps 0 … k exceeds b->bound: a line-search candidate that cannot be
+ * accepted (the stage costs are non-negative). Returns the number of steps simulated (T: all). */
 typedef void (*mj_step_fn)(const void *m, void *d);
 
-void rollout(mj_step_fn step, const void *m, void *d, double *qpos, double *qvel, double *ctrl,
-             int nq, int nv, int nu, int T, const double *c, const double *G, double *X, double *U) {
+int rollout(mj_step_fn step, const void *m, void *d, double *qpos, double *qvel, double *ctrl,
+            int nq, int nv, int nu, int T, const double *c, const double *G, double *X, double *U,
+            const stage_bound *b) {
     int nx = nq + nv;
+    double partial = 0.0;
     for (int k = 0; k < T; ++k) {
-        const double *xk = X + (size_t)k * nx, *Gk = G + (size_t)k * nu * nx;
+        const double *xk = X + (size_t)k * nx;
         double *uk = U + (size_t)k * nu;
-        for (int i = 0; i < nu; ++i) {
-            double s = 0.0; /* G_k x_k first, then + c_k: the NumPy loop's order */
-            for (int j = 0; j < nx; ++j) s += Gk[i * nx + j] * xk[j];
-            s = c[(size_t)k * nu + i] + s;
-            uk[i] = s;
-            ctrl[i] = s;
+        feedback(nx, nu, k, c, G, xk, uk, ctrl);
+        if (b) {
+            partial += stage_term(b, nx, nu, k, xk, uk);
+            if (partial > b->bound) return k;
         }
         step(m, d);
         double *xn = X + (size_t)(k + 1) * nx;
         memcpy(xn, qpos, sizeof(double) * nq);
         memcpy(xn + nq, qvel, sizeof(double) * nv);
     }
+    return T;
 }
 
 /* 3. The external-force ground variants (envs/contact_variants.py: `smooth`, `spring_damper`)
@@ -342,25 +388,26 @@ static void ext_substeps(const ext_model *e, const ext_data *D, int n) {
 }
 
 
-/* rollout() over env steps of the external variant, on the main data. */
-void ext_rollout(const ext_model *e, int T, const double *c, const double *G, double *X, double *U) {
+/* rollout() over env steps of the external variant, on the main data (the same bound). */
+int ext_rollout(const ext_model *e, int T, const double *c, const double *G, double *X, double *U,
+                const stage_bound *b) {
     const ext_data *D = &e->data;
     int nq = e->nq, nv = e->nv, nu = e->nu, nx = nq + nv;
+    double partial = 0.0;
     for (int k = 0; k < T; ++k) {
-        const double *xk = X + (size_t)k * nx, *Gk = G + (size_t)k * nu * nx;
+        const double *xk = X + (size_t)k * nx;
         double *uk = U + (size_t)k * nu;
-        for (int i = 0; i < nu; ++i) {
-            double s = 0.0;
-            for (int j = 0; j < nx; ++j) s += Gk[i * nx + j] * xk[j];
-            s = c[(size_t)k * nu + i] + s;
-            uk[i] = s;
-            D->ctrl[i] = s;
+        feedback(nx, nu, k, c, G, xk, uk, D->ctrl);
+        if (b) {
+            partial += stage_term(b, nx, nu, k, xk, uk);
+            if (partial > b->bound) return k;
         }
         ext_substeps(e, D, e->substeps);
         double *xn = X + (size_t)(k + 1) * nx;
         memcpy(xn, D->qpos, sizeof(double) * nq);
         memcpy(xn + nq, D->qvel, sizeof(double) * nv);
     }
+    return T;
 }
 
 static void ext_set(const ext_model *e, const ext_data *D, const double *x, const double *u, const double *warm) {

@@ -79,12 +79,12 @@ def _compile() -> ctypes.CDLL | None:
     lib.backward_pass.argtypes = [ctypes.c_int] * 3 + [p] * 10 + [ctypes.c_double] + [p] * 6
     lib.backward_pass_work_size.restype = ctypes.c_int
     lib.backward_pass_work_size.argtypes = [ctypes.c_int] * 2
-    lib.rollout.restype = None
-    lib.rollout.argtypes = [ctypes.c_void_p] * 3 + [p] * 3 + [ctypes.c_int] * 4 + [p] * 4
+    lib.rollout.restype = ctypes.c_int
+    lib.rollout.argtypes = [ctypes.c_void_p] * 3 + [p] * 3 + [ctypes.c_int] * 4 + [p] * 4 + [ctypes.c_void_p]
     lib.ext_model_size.restype = ctypes.c_int
     lib.ext_model_size.argtypes = []
-    lib.ext_rollout.restype = None
-    lib.ext_rollout.argtypes = [ctypes.c_void_p, ctypes.c_int] + [p] * 4
+    lib.ext_rollout.restype = ctypes.c_int
+    lib.ext_rollout.argtypes = [ctypes.c_void_p, ctypes.c_int] + [p] * 4 + [ctypes.c_void_p]
     lib.ext_linearize.restype = None
     lib.ext_linearize.argtypes = ([ctypes.c_void_p] + [p] * 3 + [ctypes.c_double, ctypes.c_int] + [p] * 2
                                   + [ctypes.POINTER(ctypes.c_int)] + [p] * 3)
@@ -165,6 +165,28 @@ def _rollout_arrays(nx: int, nu: int, c, G, X, U):
     return np.ascontiguousarray(c, dtype=float), np.ascontiguousarray(G, dtype=float)
 
 
+#: the C stage-cost bound's largest state size (native.c MAX_NX)
+MAX_BOUND_NX = 64
+
+
+class _StageBound(ctypes.Structure):
+    """native.c ``stage_bound``: stop a rollout once its stage cost exceeds ``bound``."""
+
+    _fields_ = [(name, ctypes.POINTER(ctypes.c_double)) for name in ("Xr", "Ur", "Qk", "R", "lo", "hi")] \
+        + [("bound", ctypes.c_double)]
+
+
+def stage_bound(T: int, nx: int, Xr, Ur, Qk, R, lo, hi, bound: float):
+    """The C bound for a rollout of T steps: references Xr (≥ T, nx), Ur (≥ T, nu), weights Qk
+    (≥ T, nx, nx), R (nu, nu), the control box lo, hi (nu,) and the cost to exceed. Returns
+    (structure, arrays it points into: keep them alive while it is used)."""
+    if nx > MAX_BOUND_NX:
+        raise ValueError(f"the C stage-cost bound supports at most {MAX_BOUND_NX} states, got {nx}")
+    arrays = [np.ascontiguousarray(a[:T], dtype=float) for a in (Xr, Ur, Qk)] \
+        + [np.ascontiguousarray(a, dtype=float) for a in (R, lo, hi)]
+    return _StageBound(*(_ptr(a) for a in arrays), float(bound)), arrays
+
+
 class NativeRollout:
     """The closed-loop rollout in C on one (MjModel, MjData): T steps of u_k = c_k + G_k x_k,
     ``mj_step``, x_{k+1} = (qpos, qvel). The data's array pointers and ``mj_step``'s address are
@@ -181,12 +203,14 @@ class NativeRollout:
     def available() -> bool:
         return library() is not None and mujoco_function("mj_step") is not None
 
-    def __call__(self, c: np.ndarray, G: np.ndarray, X: np.ndarray, U: np.ndarray) -> None:
+    def __call__(self, c: np.ndarray, G: np.ndarray, X: np.ndarray, U: np.ndarray, bound=None) -> int:
         """Fill X (T+1, nq+nv; X[0] given, the data already holding it) and U (T, nu) from
-        c (T, nu) and G (T, nu, nx); all C-contiguous float64."""
+        c (T, nu) and G (T, nu, nx); all C-contiguous float64. ``bound``: a :func:`stage_bound`
+        structure, or None. Returns the steps simulated (fewer than T: the bound was exceeded)."""
         T = U.shape[0]
         c, G = _rollout_arrays(self.nx, self.nu, c, G, X, U)
-        self.lib.rollout(*self._fixed, T, _ptr(c), _ptr(G), _ptr(X), _ptr(U))
+        return self.lib.rollout(*self._fixed, T, _ptr(c), _ptr(G), _ptr(X), _ptr(U),
+                                None if bound is None else ctypes.byref(bound))
 
 
 MAX_FEET, MAX_STOPS = 8, 4
@@ -294,11 +318,12 @@ class NativeExternal:
         self._limited = np.ascontiguousarray(m.actuator_ctrllimited, dtype=np.intc)
         self._work = np.empty(4 * self.nx + 2 * self.nu)
 
-    def rollout(self, c: np.ndarray, G: np.ndarray, X: np.ndarray, U: np.ndarray) -> None:
+    def rollout(self, c: np.ndarray, G: np.ndarray, X: np.ndarray, U: np.ndarray, bound=None) -> int:
         """As :meth:`NativeRollout.__call__`, over env steps of the variant."""
         T = U.shape[0]
         c, G = _rollout_arrays(self.nx, self.nu, c, G, X, U)
-        self.lib.ext_rollout(self._ref, T, _ptr(c), _ptr(G), _ptr(X), _ptr(U))
+        return self.lib.ext_rollout(self._ref, T, _ptr(c), _ptr(G), _ptr(X), _ptr(U),
+                                    None if bound is None else ctypes.byref(bound))
 
     def linearize(self, x, u, warm, eps: float, centred: bool):
         """(A (nx, nx), B (nx, nu)) of one env step at (x, u) with the contact solver's warm start
