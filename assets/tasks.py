@@ -71,6 +71,10 @@ class Task:
             state of zero velocity. Without it a hopper's plan could end at the top of a bounce (v = 0,
             a = −g): the 3D hop's did, 9 cm above the height MuJoCo stands it at, and no
             tracker brought the hopper to rest (docs/results: ``mpc_quality``).
+        mpc_horizon: the receding horizon the MPC's ``default`` preset uses for this task, s
+            (validate.controllers.mpc, ``MPCSettings.task_horizon``; None: the preset's 0.3 s).
+            Like mujoco_mpc's per-task planner settings: measured per task, not per robot
+            (the planar hopper's 0.6 s of ``hop_forward`` drops it from the step of ``step_up``).
     """
 
     robot: str
@@ -100,6 +104,7 @@ class Task:
     waypoints: tuple = ()
     guess: str | None = None
     end_at_rest: bool = True
+    mpc_horizon: float | None = None
 
     # ----------------------------------------------------------------- derived
     @property
@@ -180,6 +185,9 @@ _PLANAR_HOPPER = Task(
     v_weight=(0.2, 0.2, 0.05, 0.01, 0.01),
     goal_range=(-2.0, 2.0),
     base_bounds={1: (0.3, 2.0), 2: (-1.0, 1.0)},
+    # MPC (2-cm CoM) at rest, six variants from five starts (2026-12-18): 3.2 / 4.4 / 5.0 of 6
+    # at 0.3 / 0.5 / 0.6 s (validate.controllers.mpc DEFAULT_HORIZONS' note)
+    mpc_horizon=0.6,
 )
 
 _HOPPER3D = Task(
@@ -217,6 +225,9 @@ _BIPED = Task(
     goal_range=(-2.0, 2.0),
     base_bounds={1: (0.5, 2.0), 2: (-1.0, 1.0)},
     min_torso_height=0.5,
+    # MPC (2-cm CoM) at rest, six variants from five starts (2026-12-18): 5.0 / 5.8 of 6 at
+    # 0.3 / 0.5 s
+    mpc_horizon=0.5,
 )
 
 #: limits that protect the machine from a request that would run for hours or fill the memory:
@@ -228,7 +239,8 @@ MAX_PLAN_DURATION_S = 60.0
 
 # Harder than the report's: the planner must find the gait (no contact schedule is given).
 #: planar hopper: 3 m in 4 s, ending at rest (measured: several flight phases)
-_HOP_FAR = replace(_PLANAR_HOPPER, name="hop_far", goal=(3.0,), duration=4.0, nodes=120, goal_range=(-4.0, 4.0))
+_HOP_FAR = replace(_PLANAR_HOPPER, name="hop_far", goal=(3.0,), duration=4.0, nodes=120, goal_range=(-4.0, 4.0),
+                  mpc_horizon=None)
 #: biped: 3 m in 4 s, ending at rest, stepping. Two changes from the report's biped task, both
 #: measured on the soft Hermite-Simpson plan (docs/results: ``walk_gait``): the running weight on
 #: the base's distance to the goal is 0.1 instead of 10 — ∫ 10 (x − x_goal)² dt pays for
@@ -236,12 +248,16 @@ _HOP_FAR = replace(_PLANAR_HOPPER, name="hop_far", goal=(3.0,), duration=4.0, no
 #: hard_noslip from the stepping guess L, R, R, R, R, L, L, R) — and the stepping guess of
 #: :mod:`trajopt.gait_guess` (a guess, not a contact schedule).
 _WALK = replace(_BIPED, name="walk", goal=(3.0,), duration=4.0, nodes=100, goal_range=(-4.0, 4.0),
-                q_weight=(0.1,) + _BIPED.q_weight[1:], guess="biped_walk")
+                q_weight=(0.1,) + _BIPED.q_weight[1:], guess="biped_walk", mpc_horizon=None)
 #: planar hopper: onto the 10-cm box whose near face is 0.6 m ahead (terrain/scene_step.xml),
 #: ending at rest on top of it, 1.0 m ahead (the box spans x = 0.6 … 1.6 m). The goal range
-#: keeps the goal on the box's top.
+#: keeps the goal on the box's top. MPC horizon: the preset's 0.3 s — with the 2-cm CoM at 0.6 s
+#: the hard_noslip plan's replay under ``mujoco`` fell at 0.87-1.87 s from five of five starts
+#: (at 0.5 s from the plan's start too), at 0.3 s it ends 4.9-5.2 mm from the goal from all five
+#: (measured 2026-12-18). The other derived
+#: tasks keep 0.3 s as well: the longer horizons were not measured on them.
 _STEP_UP = replace(_PLANAR_HOPPER, name="step_up", goal=(1.0,), duration=2.0, nodes=60, goal_range=(0.7, 1.5),
-                   scene="terrain/scene_step.xml", goal_height=0.1)
+                   scene="terrain/scene_step.xml", goal_height=0.1, mpc_horizon=None)
 
 #: 3D hopper: out to (1, 0) by t = 1.5 s and back to (0, 0.5), ending at rest, in 3 s
 _HOP_AROUND = replace(_HOPPER3D, name="hop_around", goal=(0.0, 0.5), duration=3.0, nodes=75,

@@ -95,9 +95,10 @@ def speed(bench: dict, measured: str) -> dict:
         share = ("— (env steps)" if c.get("rollout_s") is None or not st else
                  " / ".join(f"{100 * c[k] / st:.0f}%" for k in ("rollout_s", "linearize_s", "other_s")))
         rows.append([c["robot"], c["sim_contact"], c["preset"], f"{c['real_time_factor']:.3f}×", ratio, share])
+    presets = ",".join(dict.fromkeys(c["preset"] for c in cells))  # as timed, in order
     return {"title": "MPC replay speed (real-time factor, median of the repeats; legacy timed in the same run)",
             "source": _source("python -m benchmarks.bench_replay --robots planar_hopper,hopper3d,biped "
-                              "--sim-contacts mujoco,smooth --controllers mpc --mpc-presets legacy,default,fast "
+                              f"--sim-contacts mujoco,smooth --controllers mpc --mpc-presets {presets} "
                               "--repeats 3 --legacy-repeats 1 --plans DIR", measured),
             "notes": "Targets of the MPC issue: planar hopper under mujoco ≥ 1.0×, biped and 3D hopper ≥ 0.5×, "
                      "smooth ≥ 0.3×. Shares = of the solve time: rollouts / derivatives / the rest (backward "

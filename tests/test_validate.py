@@ -229,9 +229,9 @@ def test_mpc_brings_the_default_plan_to_its_goal_under_mujoco(plan_default):
     fall says little). Whether MPC stands at t_f flips under start perturbations of 1e-9
     (docs/results ``mpc_quality``), so the bar is held over the plan's own start and two
     perturbed ones: all three end within 5 cm without falling and following the plan (base
-    RMSE < 6 cm), and at least one stands (measured with the default preset: 6.8 / 5.0 /
-    3.4 mm from the goal, all three standing; with ``precise``, 6.5 / 4.8 / 4.5 mm and only
-    the second standing, the others still rocking on the foot)."""
+    RMSE < 6 cm), and at least one stands (measured with the default preset, 0.6-s horizon:
+    4.8 / 4.6 / 5.9 mm from the goal, all three standing; with the 0.3-s ``short`` preset
+    6.8 / 5.0 / 3.4 mm, all standing, but over the six variants it stood in 3.8 of 6)."""
     runs = [replay(plan_default, "mpc", "mujoco", stop_on_divergence=False, start_noise=noise, seed=seed)
             for seed, noise in ((0, 0.0), (1, 1e-9), (2, 1e-9))]
     for run in runs:
@@ -240,7 +240,7 @@ def test_mpc_brings_the_default_plan_to_its_goal_under_mujoco(plan_default):
         assert m["mujoco_warnings"] == 0 and m["base_rmse_m"] < 0.06, m
     assert any(run.metrics["success"] for run in runs), [run.metrics["final_goal_error_m"] for run in runs]
     info = runs[0].info["controller"]
-    assert info["solves"] == 200 and info["horizon_s"] == 0.3  # every 10 ms over 2 s
+    assert info["solves"] == 200 and info["horizon_s"] == 0.6  # every 10 ms over 2 s
     ol = replay(plan_default, "open_loop", "mujoco", stop_on_divergence=False).metrics
     assert ol["stop_reason"] == "fallen" and not ol["success"]
 
@@ -270,9 +270,10 @@ def test_mpc_does_clearly_better_than_open_loop_under_every_variant(plan_default
     """All six simulator variants, the task-default plan. Open loop falls in every one (at
     0.52–0.85 s; it often falls *forward onto* the goal, so its x error at the fall says little:
     5 mm under ``mujoco_stiff``). MPC never falls or leaves the plan by 0.25 m and ends within
-    5 cm (measured 1–18 mm) everywhere except under ``mujoco_soft``, whose 50-ms ground sinks the
-    foot by centimetres: there it only postpones the divergence (1.2 s against 0.82 s; reported,
-    not hidden)."""
+    5 cm (measured 3–18 mm with the default preset) everywhere except under ``mujoco_soft``,
+    whose 50-ms ground sinks the foot by centimetres: there it only postpones the divergence
+    (0.90 s against 0.82 s with the 0.6-s horizon, 1.0–1.2 s with the 0.3-s ``short``;
+    reported, not hidden)."""
     for variant in envs.SIM_CONTACTS:
         mpc = replay(plan_default, "mpc", variant).metrics
         ol = replay(plan_default, "open_loop", variant, stop_on_divergence=False).metrics
@@ -316,11 +317,22 @@ def test_mpc_presets_settings_and_stop_rules():
     assert legacy.solver.mu_max == 1e8 and legacy.solver.alphas[-1] == 2.0 ** -6 and legacy.solver.armijo is None
     s = mpc_settings("legacy", horizon=0.2, base_pos=0.1)
     assert s.horizon == 0.2 and s.weights == {"base_pos": 0.1}
-    precise = mpc_settings("precise", joint_pos=0.3)  # its CoM tolerance, merged with the caller's
-    assert precise.weights == {"base_pos": 0.02, "joint_pos": 0.3} and new.weights == {}
-    assert dataclasses.replace(precise, weights={}) == new
+    # default: the 2-cm CoM tolerance merged with the caller's weights, the tasks' horizons
+    from assets.tasks import get_task
+
+    merged = mpc_settings(joint_pos=0.3)
+    assert merged.weights == {"base_pos": 0.02, "joint_pos": 0.3}
+    tasks = [get_task("planar_hopper"), get_task("biped"), get_task("hopper3d"), get_task("planar_hopper", "step_up")]
+    assert [new.horizon_for(t) for t in tasks] == [0.6, 0.5, 0.3, 0.3]
+    # an explicit horizon holds for every task; short is default with the shared weights, 0.3 s
+    assert mpc_settings(horizon=0.4).horizon_for(tasks[0]) == 0.4
+    assert mpc_settings("short").horizon_for(tasks[0]) == 0.3
+    assert dataclasses.replace(new, weights={}, task_horizon=False) == mpc_settings("short")
+    assert mpc_settings("fast") == dataclasses.replace(mpc_settings("short"), model_steps=5)
     with pytest.raises(ValueError, match="preset"):
         mpc_settings("fastest")
+    with pytest.raises(ValueError, match="horizon"):
+        mpc_settings(horizon=0.0)
     assert get_controller("mpc").stop_rules(0.25).base_error_m is None
     for name in ("open_loop", "pd", "tvlqr", "ilqr"):
         assert get_controller(name).stop_rules(0.25).base_error_m == 0.25
@@ -454,10 +466,11 @@ def test_c_external_step_equals_the_python_laws(plan_default, variant):
 @pytest.mark.slow
 def test_mpc_realtime_mode_reports_its_deadlines(plan_file):
     proc = subprocess.run([sys.executable, "-m", "validate", "replay", str(plan_file), "--controller", "mpc",
-                           "--realtime", "--json"], capture_output=True, text=True, cwd=ROOT)
+                           "--realtime", "--mpc-preset", "short", "--json"], capture_output=True, text=True, cwd=ROOT)
     assert proc.returncode == 0, proc.stderr
     out = json.loads(proc.stdout.strip().splitlines()[-1])
     assert out["stop_rule"] == "fall" and out["real_time_factor"] > 0
+    assert out["mpc_preset"] == "short" and out["mpc_horizon_s"] == 0.3
     assert out["solve_time_p50_ms"] <= out["solve_time_p90_ms"] <= out["solve_time_max_ms"]
     assert isinstance(out["deadline_misses"], int)
 
@@ -553,6 +566,8 @@ def test_bad_input_exits_2_with_one_line(tmp_path, plan_file, plan_default):
     alien_path = alien.save(tmp_path / "alien.npz")
     cases = [
         ([str(plan_file), "--controller", "tvlqr", "--realtime"], "--realtime"),
+        ([str(plan_file), "--controller", "pd", "--mpc-preset", "short"], "--mpc-preset"),
+        ([str(plan_file), "--controller", "mpc", "--mpc-preset", "fastest"], "allowed: legacy, default"),
         ([str(plan_file), "--controller", "lqg"], "lqg"),
         ([str(plan_file), "--sim-contact", "rubber"], "rubber"),
         ([str(tmp_path / "missing.npz")], "does not exist"),

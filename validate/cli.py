@@ -1,7 +1,8 @@
 """Command line of the validation part (docs/ARCHITECTURE.md, "Command line").
 
     python -m validate replay PLAN.npz [--controller tvlqr] [--sim-contact mujoco] [--stop-rule controller]
-                                       [--realtime] [--plot F.png] [--video F.mp4] [--save-sim F.npz] [--json]
+                                       [--realtime] [--mpc-preset default] [--plot F.png] [--video F.mp4]
+                                       [--save-sim F.npz] [--json]
     python -m validate study --robot R [--out results/study] [--all] [--quick] [--workers N]
                              [--address auto|ray://HOST:PORT] [--json]
     python -m validate demo [--out results/] [--json]
@@ -46,6 +47,8 @@ def build_parser() -> argparse.ArgumentParser:
                         "plan at the divergence threshold, mpc only when it falls), or force base_error / fall")
     r.add_argument("--realtime", action="store_true",
                    help="mpc only: a wall-clock budget of one re-plan period per solve, late solutions applied late")
+    r.add_argument("--mpc-preset", default=None, metavar="NAME",
+                   help="mpc only: the settings preset (validate/controllers/mpc.py PRESETS; default: default)")
     r.add_argument("--plot", default=None, help="write planned vs simulated base path and contact forces (PNG)")
     r.add_argument("--video", default=None, help="write an mp4 of the replay (MUJOCO_GL=egl)")
     r.add_argument("--save-sim", default=None, help="write the simulated trajectory (.npz)")
@@ -102,10 +105,21 @@ def cmd_replay(args) -> int:
     save = _check_out(args.save_sim, ".npz", "--save-sim")
     if args.realtime and args.controller != "mpc":
         raise UsageError(f"--realtime applies to the mpc controller only, not {args.controller!r}")
+    options = {}
+    if args.mpc_preset is not None:
+        from validate.controllers.mpc import PRESETS
+
+        if args.controller != "mpc":
+            raise UsageError(f"--mpc-preset applies to the mpc controller only, not {args.controller!r}")
+        if args.mpc_preset not in PRESETS:
+            raise UsageError(f"unknown --mpc-preset {args.mpc_preset!r}; allowed: {', '.join(PRESETS)}")
+        options["preset"] = args.mpc_preset
+    if args.realtime:
+        options["realtime"] = True
     plan = load_plan(args.plan, robot=args.robot)
     stop = {"controller": None, "base_error": True, "fall": False}[args.stop_rule]
     res = replay(plan, args.controller, args.sim_contact, plan_name=str(args.plan),
-                 controller_options={"realtime": True} if args.realtime else None, stop_on_divergence=stop,
+                 controller_options=options or None, stop_on_divergence=stop,
                  divergence_threshold_m=args.divergence_threshold or M.DIVERGENCE_THRESHOLD_M)
     m = res.metrics
     written = {}
@@ -132,6 +146,7 @@ def cmd_replay(args) -> int:
                                    "touchdown_error_s", "flight_com_drift_m", "plan_flight_com_drift_m",
                                    "prepare_time_s", "real_time_factor", "stop_rule", "solve_time_p50_ms",
                                    "solve_time_p90_ms", "solve_time_max_ms", "deadline_misses")}
+        extra.update({k: m[k] for k in ("mpc_preset", "mpc_horizon_s") if k in m})
         print(json.dumps({**out, **extra, **written, "environment": m["environment"]}))
     else:
         for k, v in out.items():

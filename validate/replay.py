@@ -181,6 +181,8 @@ def replay(plan: Trajectory, controller: str = "open_loop", sim_contact: str = "
                 "stop_rule": "base_error" if rules.base_error_m is not None else "fall",
                 "environment": environment()})
     out.update({k: described.get(k) for k in TIMING_KEYS})
+    if controller == "mpc":  # which settings made the figures
+        out.update(mpc_preset=described.get("preset"), mpc_horizon_s=described.get("horizon_s"))
     return ReplayResult(sim_trajectory=sim, metrics=out, info={"controller": described})
 
 

@@ -36,16 +36,21 @@ Settings. Every constant is in one :class:`MPCSettings`; ``preset`` picks a name
   5 cm, over the 18 replays from five starts each, 13.0 successes of 18 against 13.2 with
   centred ones, a difference within the replays' chance; docs/results ``mpc_quality``). Its
   backward pass, its rollout loop and (on the external-force variants) its linearisations
-  run in C (:mod:`.native`). Speeds: docs/results ``mpc_speed``.
-* ``precise`` — ``default`` with the CoM tracked within 2 cm instead of the shared 5
-  (:data:`PRECISE_WEIGHTS`): half the median final error, as many successes, but an earlier
-  fall of the planar hopper under ``mujoco_soft``.
+  run in C (:mod:`.native`). Its CoM is tracked within 2 cm (:data:`MPC_WEIGHTS`), and its
+  horizon is the task's (``Task.mpc_horizon``, ``task_horizon=True``): 0.6 s for the planar
+  hopper's ``hop_forward``, 0.5 s for the biped's ``step_forward``, 0.3 s for the other tasks
+  (the 3D hopper's among them; notes at :data:`MPC_WEIGHTS`). Speeds: docs/results
+  ``mpc_speed``.
+* ``short`` — ``default`` with the shared 5-cm CoM tolerance and a 0.3-s horizon for every
+  task (the default until 2026-12-18): faster for the planar hopper and the biped, but
+  13.0 successes of 18 over five starts against ``default``'s (docs/results ``mpc_quality``),
+  and a planar hopper that stands at the end in 3.8 of 6 variants.
 * ``legacy`` — the original algorithm, kept to time the new one against it in one run
   (``benchmarks.bench_replay --mpc-presets legacy,default``): rollouts as env steps through
   :func:`validate.rollout.simulate`, every step re-linearised every iteration by centred
   differences, the NumPy backward pass, the solver constants of
   :data:`.ilqr_solver.MPC_LEGACY_SETTINGS` (α down to 1/64, μ ≤ 1e8, plain decrease).
-* ``fast`` — ``default`` on a coarser model: on the MuJoCo-contact variants one model step is
+* ``fast`` — ``short`` on a coarser model: on the MuJoCo-contact variants one model step is
   ``model_steps`` = 5 simulation steps (10 ms; the 0.3-s horizon is 30 steps, re-planned every
   model step). Measured on the task-default plans: 2.9–5.6× real time under ``mujoco`` but
   8.8 successes of 18 over five starts against ``default``'s 13.0 (the 3D hopper at rest in
@@ -60,6 +65,17 @@ loaded machine; not in docs/results): re-planning every 10 steps (half the solve
 tightened the velocity (and position) tolerances over the plan's last seconds (the options
 were removed since; a velocity scale of 0.2 lowered the final base speed but the hopper kept hopping in place;
 with positions too it hopped higher).
+
+Tried on the planar hopper with the 2-cm CoM tolerance and left off (six variants from five
+starts each, 2026-12-18; successes of 6 on average, against 4.4 at 0.5 s and 5.0 at 0.6 s):
+at 0.5 s, a rest phase that tightened the velocity tolerances once the plan's base had
+stopped (× 0.5: 3.8; × 0.25: 3.0) or replaced the plan's last small hops by its final
+equilibrium (3.2); a base-velocity tolerance of 0.25 m/s throughout (1.8); plans of 50, 56
+and 80 nodes, which reach rest sooner but track worse in MuJoCo (1.0-3.0 of 6 with either
+CoM tolerance); at 0.6 s, no second backward pass per re-plan (``retries=0``: 4.2) and
+α ∈ {1, ½} (4.0). The spread of those last two, small changes of the solver, is the size of
+the chance in such counts: the 0.6-s horizon was chosen among these settings, so read its
+5.0 with that margin.
 
 Real time. ``budget_s`` gives every re-plan after the first a wall-clock budget (anytime iLQR:
 no new iteration or line-search candidate after it); ``realtime=True`` (``validate replay
@@ -103,6 +119,9 @@ class MPCSettings:
 
     #: receding horizon, s
     horizon: float = 0.3
+    #: use the task's own horizon (``assets.tasks.Task.mpc_horizon``) where it sets one, in
+    #: place of ``horizon`` (an explicit ``horizon`` option turns this off)
+    task_horizon: bool = False
     #: simulation steps between re-plans
     replan: int = 5
     #: simulation steps per MPC model step on the MuJoCo-contact variants: the MPC's private
@@ -147,8 +166,13 @@ class MPCSettings:
     #: (None: always roll the shifted solution out again)
     prediction_tol: float | None = None
 
+    def horizon_for(self, task) -> float:
+        """The receding horizon for ``task`` (an ``assets.tasks.Task``), s."""
+        own = getattr(task, "mpc_horizon", None) if self.task_horizon else None
+        return float(self.horizon if own is None else own)
+
     def __post_init__(self):
-        if not (self.horizon > 0):
+        if not (isinstance(self.horizon, (int, float)) and self.horizon > 0):
             raise ValueError(f"mpc horizon must be a positive number of seconds, got {self.horizon!r}")
         for name in ("replan", "iterations", "first_iterations", "model_steps"):
             val = getattr(self, name)
@@ -166,26 +190,38 @@ class MPCSettings:
             raise ValueError(f"mpc budget_s must be a positive number of seconds or None, got {self.budget_s!r}")
 
 
-#: the tracking tolerances of the ``precise`` preset that differ from the controllers' shared
+#: the tracking tolerances of the ``default`` preset that differ from the controllers' shared
 #: ones (tracking.DEFAULT_WEIGHTS): the CoM position within 2 cm instead of 5. With 5 cm the MPC
 #: settles 1-3 cm from the goal, a steady compromise with the other states' tolerances (16 mm
 #: planar, 33 mm 3D hopper under ``spring_damper``, identical from every start). Measured over
-#: the 18 replays from five starts each (benchmarks.mpc_quality, 2026-12-18): median final
-#: error over all starts 8.0 / 6.1 / 4.0 mm with 5 / 3 / 2 cm; successes 13.0 / 9.2 / 13.2 of
-#: 18 (the counts swing with the setting by more than their chance, ±0.6). Not the default: at
-#: 2 cm the planar hopper under ``mujoco_soft`` falls at 0.66 s, before open loop (0.82 s),
-#: where at 5 cm MPC held it to 1.0-1.2 s (docs/results ``mpc_quality``)
-PRECISE_WEIGHTS = {"base_pos": 0.02}
+#: the 18 replays from five starts each (benchmarks.mpc_quality, 2026-12-18, 0.3-s horizon):
+#: median final error over all starts 8.0 / 6.1 / 4.0 mm with 5 / 3 / 2 cm; successes 13.0 /
+#: 9.2 / 13.2 of 18 (the counts swing with the setting by more than their chance, ±0.6). At
+#: 0.3 s and 2 cm the planar hopper under ``mujoco_soft`` fell at 0.66 s, before open loop
+#: (0.82 s); the planar hopper's longer horizon (below) holds it to 0.90 s.
+#:
+#: The tasks' horizons (``Task.mpc_horizon``, used by ``default``; other tasks 0.3 s).
+#: Measured with the 2-cm CoM tolerance on the task-default plans, six variants from five starts
+#: each (benchmarks.mpc_quality, 2026-12-18): the planar hopper succeeded (within 5 cm,
+#: standing) in 3.2 / 4.4 / 5.0 of 6 variants at 0.3 / 0.5 / 0.6 s (at 0.6 s in all 25 replays
+#: outside ``mujoco_soft``, which still falls at 0.79-1.44 s), the biped in 5.0 / 5.8 at 0.3 /
+#: 0.5 s. At 0.3 s the small hops the planar plan makes on its way to rest leave the simulated
+#: hopper bouncing on its leg spring at t_f (base speed above the 0.25-m/s standing bar); a
+#: horizon that spans a flight and the landing after it (the planar plan's first flight lasts
+#: 0.34 s) lets the MPC see the landing it sets up. The 3D hopper keeps 0.3 s
+#: (5.0 of 6 there): its real-time factors (0.55x under ``mujoco``, 0.29-0.37x under
+#: ``smooth``) have no room for a longer one. Per task, not per robot: on the planar hopper's
+#: ``step_up`` the 0.6-s horizon falls from every start, 0.3 s lands (assets/tasks.py)
+MPC_WEIGHTS = {"base_pos": 0.02}
+
+_DIRECT = dict(dynamics="direct", relinearize_tol=0.1, prediction_tol=1e-3, solver=MPC_SETTINGS, fd_centred=False)
 
 #: named settings: ``legacy`` the original MPC, ``default`` the fast one (module docstring)
 PRESETS: dict[str, MPCSettings] = {
     "legacy": MPCSettings(),
-    "default": MPCSettings(dynamics="direct", relinearize_tol=0.1, prediction_tol=1e-3, solver=MPC_SETTINGS,
-                           fd_centred=False),
-    "fast": MPCSettings(dynamics="direct", relinearize_tol=0.1, prediction_tol=1e-3, solver=MPC_SETTINGS,
-                        model_steps=5, fd_centred=False),
-    "precise": MPCSettings(dynamics="direct", relinearize_tol=0.1, prediction_tol=1e-3, solver=MPC_SETTINGS,
-                           fd_centred=False, weights=dict(PRECISE_WEIGHTS)),
+    "default": MPCSettings(**_DIRECT, weights=dict(MPC_WEIGHTS), task_horizon=True),
+    "short": MPCSettings(**_DIRECT),
+    "fast": MPCSettings(**_DIRECT, model_steps=5),
 }
 DEFAULT_PRESET = "default"
 
@@ -198,6 +234,8 @@ def mpc_settings(preset: str = DEFAULT_PRESET, **options) -> MPCSettings:
     base = PRESETS[preset]
     names = {f.name for f in dataclasses.fields(MPCSettings)} - {"weights"}
     fields_ = {k: v for k, v in options.items() if k in names}
+    if "horizon" in fields_ and "task_horizon" not in fields_:
+        fields_["task_horizon"] = False  # an explicit horizon holds for every task
     weights = {**base.weights, **{k: v for k, v in options.items() if k not in names}}
     return dataclasses.replace(base, weights=weights, **fields_)
 
@@ -228,7 +266,8 @@ class MPC(Controller):
         T, dt = len(t), env.dt
         self.dt = dt
         self.ms = ms = 1 if env.contact.external else s.model_steps
-        self.H = H = max(1, int(round(s.horizon / (dt * ms))))  # model steps
+        self.horizon = s.horizon_for(env.task)
+        self.H = H = max(1, int(round(self.horizon / (dt * ms))))  # model steps
         Hf = H * ms  # simulation steps
         xT = np.concatenate(plan.sample(t[-1] + dt)[:2], axis=1)[0]
         # the reference padded by Hf steps at the plan's final state (and its last control)
@@ -382,7 +421,7 @@ class MPC(Controller):
         s = self.settings
         out = {"preset": self.preset, "every": s.every, "eps": s.eps, "track": s.track, "weights": self.cost.weights,
                "linearization_time_s": self.linearization_time_s, "cached": self.cached,
-               "horizon_s": s.horizon, "replan_steps": s.replan, "model_steps": s.model_steps, "iterations": s.iterations,
+               "horizon_s": getattr(self, "horizon", s.horizon), "replan_steps": s.replan, "model_steps": s.model_steps, "iterations": s.iterations,
                "first_iterations": s.first_iterations, "dynamics": s.dynamics,
                "relinearize_tol": s.relinearize_tol, "realtime": s.realtime}
         out.update(self.timing())
