@@ -389,6 +389,25 @@ def test_c_rollout_equals_the_python_loop(plan_default):
 
 
 @pytest.mark.parametrize("variant", ["mujoco", "smooth"])
+def test_batched_c_linearisations_equal_the_per_point_ones(plan_default, variant):
+    """``Linearizer(native=True).many`` — MuJoCo's ``mjd_transitionFD`` called from C at every
+    point (``mujoco``), or the external differences with their warm start computed in C
+    (``smooth``) — gives the per-point Python calls' Jacobians bit for bit, forward and centred,
+    along the default plan's landing and stance (a control at its limit included)."""
+    env = make_env("planar_hopper", variant, goal=plan_default.meta.get("goal"))
+    q, v, u = plan_default.sample(np.arange(0.2, 0.5, 0.01))
+    X, U = np.hstack((q, v)), u.copy()
+    U[3, 0] = env.model.actuator_ctrlrange[0, 1]  # at the limit: the one-sided rule
+    for centred in (False, True):
+        ref, fast = Linearizer(env, centred=centred), Linearizer(env, centred=centred, native=True)
+        assert (fast._ext if variant == "smooth" else fast._fd_many) is not None
+        A1, B1 = fast.many(X, U)
+        for k in range(len(X)):
+            A0, B0 = ref(X[k], U[k])
+            assert np.array_equal(A1[k], A0) and np.array_equal(B1[k], B0), (centred, k)
+
+
+@pytest.mark.parametrize("variant", ["mujoco", "smooth"])
 def test_c_rollout_abandons_only_runs_that_cannot_be_accepted(plan_default, variant):
     """A line-search rollout with ``stop_above=(problem, J)`` (the C loops of both the MuJoCo and
     the external variants) stops exactly at the first step whose cumulative stage cost exceeds

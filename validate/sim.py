@@ -251,6 +251,14 @@ class Linearizer:
 
             if external_support(env.contact, self.m) is None:
                 self._ext = NativeExternal(env.contact, self.m, self.d)
+        #: ``native`` on a MuJoCo variant: :meth:`many` calls ``mjd_transitionFD`` from C
+        #: (validate.controllers.native.NativeTransitionFD: the same calls, no Python per point)
+        self._fd_many = None
+        if native and not self.own_fd:
+            from validate.controllers.native import NativeTransitionFD
+
+            if NativeTransitionFD.available():
+                self._fd_many = NativeTransitionFD(self.m, self.d)
         self._lo, self._hi = self.m.actuator_ctrlrange.T.copy()
         self._limited = self.m.actuator_ctrllimited.astype(bool)
 
@@ -289,7 +297,22 @@ class Linearizer:
         out[nv:] = d.qvel
         return out
 
+    def many(self, X: np.ndarray, U: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The linearisations at every row of X (n, nx), U (n, nu): (A (n, nx, nx), B (n, nx, nu)),
+        the same as calling this object per row (the C external differences in one call)."""
+        if self._ext is not None:
+            return self._ext.linearize_many(X, U, self.eps, self.centred)
+        if self._fd_many is not None:
+            return self._fd_many(X, U, self.eps, self.centred)
+        n = X.shape[0]
+        A, B = np.empty((n, self.nx, self.nx)), np.empty((n, self.nx, self.nu))
+        for k in range(n):
+            A[k], B[k] = self(X[k], U[k])
+        return A, B
+
     def __call__(self, x: np.ndarray, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        if self._ext is not None:  # the C differences, their warm start computed in C as below
+            return self._ext.linearize(x, u, None, self.eps, self.centred)
         x = np.asarray(x, dtype=float)
         u = np.asarray(u, dtype=float)
         A = np.zeros((self.nx, self.nx))
@@ -306,8 +329,6 @@ class Linearizer:
             self.env.contact.apply(self.m, self.d)
             mujoco.mj_forward(self.m, self.d)
             warm = self.d.qacc.copy()
-        if self._ext is not None:
-            return self._ext.linearize(x, u, warm, self.eps, self.centred)
         e = self.eps
         base = None if self.centred else self._step(x, u, warm)
         xp = x.copy()

@@ -196,10 +196,11 @@ class DirectDynamics:
             dx = np.max(np.abs(X[:T] - self.Xl[idx]) * self.inv_x, axis=1)
             du = np.max(np.abs(U - self.Ul[idx]) * self.inv_u, axis=1)
             need = ~((dx <= self.tol) & (du <= self.tol))  # NaN (never linearised) → needed
-        for j in np.flatnonzero(need):
-            a = idx[j]
-            self.A[a], self.B[a] = self.lin(X[j], U[j])
-            self.Xl[a], self.Ul[a] = X[j], U[j]
+        js = np.flatnonzero(need)
+        if js.size:
+            a = idx[js]
+            self.A[a], self.B[a] = self.lin.many(X[js], U[:T][js])
+            self.Xl[a], self.Ul[a] = X[js], U[js]
         n = int(need.sum())
         self.linearized += n
         self.reused += T - n

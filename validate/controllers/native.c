@@ -312,7 +312,7 @@ typedef void (*mj_objvel_fn)(const void *m, const void *d, int objtype, int obji
 /* One MjData as the laws see it: its address and the arrays they read and write. */
 typedef struct {
     void *d;
-    double *qpos, *qvel, *ctrl, *warm, *site_xpos, *xipos, *xfrc, *qfrc;
+    double *qpos, *qvel, *ctrl, *warm, *site_xpos, *xipos, *xfrc, *qfrc, *qacc;
 } ext_data;
 
 typedef struct {
@@ -328,6 +328,8 @@ typedef struct {
     double f0, kappa, upsilon_hat, dissipation, smoothing, k, b;
     int stop_qadr[MAX_STOPS], stop_dadr[MAX_STOPS];
     double stop[MAX_STOPS][5]; /* r_min, r_max (m), k_stop N/m, b_stop N s/m, kappa_s 1/m */
+    mj_step_fn forward; /* mj_forward: the linearisation's warm start (ext_warm) */
+    int nbody;
 } ext_model;
 
 int ext_model_size(void) { return (int)sizeof(ext_model); }
@@ -410,6 +412,23 @@ int ext_rollout(const ext_model *e, int T, const double *c, const double *G, dou
     return T;
 }
 
+/* The linearisation's contact-solver warm start, as validate/sim.py Linearizer computes it, on the
+ * main data: the state and controls set, the warm start and the applied forces zeroed, mj_forward,
+ * the force law, mj_forward again; its qacc. */
+static void ext_warm(const ext_model *e, const double *x, const double *u, double *warm) {
+    const ext_data *D = &e->data;
+    memcpy(D->qpos, x, sizeof(double) * e->nq);
+    memcpy(D->qvel, x + e->nq, sizeof(double) * e->nv);
+    memcpy(D->ctrl, u, sizeof(double) * e->nu);
+    memset(D->warm, 0, sizeof(double) * e->nv);
+    memset(D->xfrc, 0, sizeof(double) * 6 * e->nbody);
+    memset(D->qfrc, 0, sizeof(double) * e->nv);
+    e->forward(e->m, D->d);
+    ext_apply(e, D);
+    e->forward(e->m, D->d);
+    memcpy(warm, D->qacc, sizeof(double) * e->nv);
+}
+
 static void ext_set(const ext_model *e, const ext_data *D, const double *x, const double *u, const double *warm) {
     memcpy(D->qpos, x, sizeof(double) * e->nq);
     memcpy(D->qvel, x + e->nq, sizeof(double) * e->nv);
@@ -451,7 +470,9 @@ static void ext_step_skip(const ext_model *e, const double *x, const double *u, 
 
 /* Linearizer.__call__'s own finite differences: A (nx, nx), B (nx, nu) row-major, nx = nq + nv
  * (= 2 nv: hinge and slide joints only, checked by the caller); limited[j] != 0 where actuator
- * j is ctrllimited to [lo, hi]; work: 4 nx + 2 nu doubles. The same perturbations, one-sided
+ * j is ctrllimited to [lo, hi]; work: 4 nx + 2 nu + nv doubles. warm: the contact solver's warm
+ * start at (x, u), or NULL: computed here (ext_warm, on the main data, as Linearizer.__call__
+ * does before its own loop). The same perturbations, one-sided
  * rule at the control limits and divisions as the Python loop; the columns of B first, then
  * those of the velocities (their first substeps reuse the aux data's stages computed once at
  * (x, u): mj_step1 there), then the positions (full steps). The data's time and applied
@@ -461,7 +482,11 @@ void ext_linearize(const ext_model *e, const double *x, const double *u, const d
                    double *work) {
     int nq = e->nq, nx = e->nq + e->nv, nu = e->nu;
     double *base = work, *up = work + nx, *dn = work + 2 * nx, *xp = work + 3 * nx, *uu = work + 4 * nx;
-    double *um = uu + nu;
+    double *um = uu + nu, *own = um + nu; /* own: the warm start when the caller gives none */
+    if (!warm) {
+        ext_warm(e, x, u, own);
+        warm = own;
+    }
     ext_set(e, &e->aux, x, u, warm);
     e->step1(e->m, e->aux.d); /* the position and velocity stages at (x, u), kept in aux */
     if (!centred) ext_step_skip(e, x, u, warm, 2, base);
@@ -507,5 +532,43 @@ void ext_linearize(const ext_model *e, const double *x, const double *u, const d
             for (int r = 0; r < nx; ++r) A[r * nx + i] = (up[r] - base[r]) / eps;
         }
         xp[i] = x[i];
+    }
+}
+
+/* ext_linearize at n points (X (n, nx), U (n, nu)) in one call, each with its warm start computed
+ * here: A (n, nx, nx), B (n, nx, nu). What the MPC's DirectDynamics.linearize needs per iteration,
+ * without a Python call per step. */
+void ext_linearize_many(const ext_model *e, int n, const double *X, const double *U, double eps, int centred,
+                        const double *lo, const double *hi, const int *limited, double *A, double *B,
+                        double *work) {
+    int nx = e->nq + e->nv, nu = e->nu;
+    for (int k = 0; k < n; ++k)
+        ext_linearize(e, X + (size_t)k * nx, U + (size_t)k * nu, NULL, eps, centred, lo, hi, limited,
+                      A + (size_t)k * nx * nx, B + (size_t)k * nx * nu, work);
+}
+
+/* 4. MuJoCo's own finite differences (mjd_transitionFD) at n points of a MuJoCo-contact variant,
+ * as validate/sim.py Linearizer.__call__ does them one Python call at a time: per point the
+ * state and controls are set, the solver warm start and the applied forces zeroed
+ * (Linearizer._set; the data's time is left alone: no force here depends on it), mj_forward,
+ * then mjd_transitionFD into A (n, nx, nx) and B (n, nx, nu). fd and forward point into the
+ * bindings' libmujoco; qpos … qfrc are the caller's MjData arrays. */
+typedef void (*mjd_fd_fn)(const void *m, void *d, double eps, unsigned char centred, double *A, double *B,
+                          double *C, double *D);
+
+void fd_linearize_many(mjd_fd_fn fd, mj_step_fn forward, const void *m, void *d, double *qpos, double *qvel,
+                       double *ctrl, double *warm, double *xfrc, double *qfrc, int nq, int nv, int nu, int nbody,
+                       int n, const double *X, const double *U, double eps, int centred, double *A, double *B) {
+    int nx = nq + nv;
+    for (int k = 0; k < n; ++k) {
+        const double *x = X + (size_t)k * nx;
+        memcpy(qpos, x, sizeof(double) * nq);
+        memcpy(qvel, x + nq, sizeof(double) * nv);
+        memcpy(ctrl, U + (size_t)k * nu, sizeof(double) * nu);
+        memset(warm, 0, sizeof(double) * nv);
+        memset(xfrc, 0, sizeof(double) * 6 * nbody);
+        memset(qfrc, 0, sizeof(double) * nv);
+        forward(m, d);
+        fd(m, d, eps, (unsigned char)(centred != 0), A + (size_t)k * nx * nx, B + (size_t)k * nx * nu, NULL, NULL);
     }
 }

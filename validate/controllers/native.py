@@ -88,6 +88,12 @@ def _compile() -> ctypes.CDLL | None:
     lib.ext_linearize.restype = None
     lib.ext_linearize.argtypes = ([ctypes.c_void_p] + [p] * 3 + [ctypes.c_double, ctypes.c_int] + [p] * 2
                                   + [ctypes.POINTER(ctypes.c_int)] + [p] * 3)
+    lib.fd_linearize_many.restype = None
+    lib.fd_linearize_many.argtypes = ([ctypes.c_void_p] * 4 + [p] * 6 + [ctypes.c_int] * 5 + [p] * 2
+                                      + [ctypes.c_double, ctypes.c_int] + [p] * 2)
+    lib.ext_linearize_many.restype = None
+    lib.ext_linearize_many.argtypes = ([ctypes.c_void_p, ctypes.c_int] + [p] * 2 + [ctypes.c_double, ctypes.c_int]
+                                       + [p] * 2 + [ctypes.POINTER(ctypes.c_int)] + [p] * 3)
     _status = f"compiled ({out})"
     return lib
 
@@ -187,6 +193,37 @@ def stage_bound(T: int, nx: int, Xr, Ur, Qk, R, lo, hi, bound: float):
     return _StageBound(*(_ptr(a) for a in arrays), float(bound)), arrays
 
 
+class NativeTransitionFD:
+    """MuJoCo's ``mjd_transitionFD`` at many points in one C call (native.c ``fd_linearize_many``)
+    on one (MjModel, MjData): what :class:`validate.sim.Linearizer` does per point from Python
+    on the MuJoCo-contact variants, the same calls in the same order."""
+
+    def __init__(self, m, d):
+        self.lib = library()
+        fd, fwd = mujoco_function("mjd_transitionFD"), mujoco_function("mj_forward")
+        if self.lib is None or fd is None or fwd is None:
+            raise RuntimeError(f"the C differences are unavailable: {_status if self.lib is None else 'libmujoco not found'}")
+        self.m, self.d = m, d  # kept alive while the C side holds their pointers
+        self.nx, self.nu = m.nq + m.nv, m.nu
+        self._fixed = (fd, fwd, m._address, d._address, _ptr(d.qpos), _ptr(d.qvel), _ptr(d.ctrl),
+                       _ptr(d.qacc_warmstart), _ptr(d.xfrc_applied), _ptr(d.qfrc_applied), m.nq, m.nv, m.nu, m.nbody)
+
+    @staticmethod
+    def available() -> bool:
+        return library() is not None and all(mujoco_function(f) for f in ("mjd_transitionFD", "mj_forward"))
+
+    def __call__(self, X, U, eps: float, centred: bool):
+        """(A (n, nx, nx), B (n, nx, nu)) at the rows of X (n, nx), U (n, nu)."""
+        X, U = (np.ascontiguousarray(a, dtype=float) for a in (X, U))
+        n = X.shape[0]
+        if X.shape != (n, self.nx) or U.shape != (n, self.nu):
+            raise ValueError(f"the C differences need X (n, {self.nx}) and U (n, {self.nu}), got {X.shape}, {U.shape}")
+        A = np.empty((n, self.nx, self.nx))
+        B = np.empty((n, self.nx, self.nu))
+        self.lib.fd_linearize_many(*self._fixed, n, _ptr(X), _ptr(U), float(eps), int(bool(centred)), _ptr(A), _ptr(B))
+        return A, B
+
+
 class NativeRollout:
     """The closed-loop rollout in C on one (MjModel, MjData): T steps of u_k = c_k + G_k x_k,
     ``mj_step``, x_{k+1} = (qpos, qvel). The data's array pointers and ``mj_step``'s address are
@@ -220,7 +257,8 @@ class _ExtData(ctypes.Structure):
     """``ext_data`` of native.c: one MjData's address and the arrays the laws use."""
 
     _fields_ = [("d", ctypes.c_void_p)] + [(n, ctypes.POINTER(ctypes.c_double))
-                                          for n in ("qpos", "qvel", "ctrl", "warm", "site_xpos", "xipos", "xfrc", "qfrc")]
+                                          for n in ("qpos", "qvel", "ctrl", "warm", "site_xpos", "xipos", "xfrc", "qfrc",
+                                                    "qacc")]
 
 
 class _ExtModel(ctypes.Structure):
@@ -233,7 +271,8 @@ class _ExtModel(ctypes.Structure):
                    ("radius", ctypes.c_double * MAX_FEET), ("mu", ctypes.c_double * MAX_FEET)]
                 + [(n, ctypes.c_double) for n in ("f0", "kappa", "upsilon_hat", "dissipation", "smoothing", "k", "b")]
                 + [("stop_qadr", ctypes.c_int * MAX_STOPS), ("stop_dadr", ctypes.c_int * MAX_STOPS),
-                   ("stop", (ctypes.c_double * 5) * MAX_STOPS)])
+                   ("stop", (ctypes.c_double * 5) * MAX_STOPS)]
+                + [("forward", ctypes.c_void_p), ("nbody", ctypes.c_int)])
 
 
 def _ext_data(d) -> _ExtData:
@@ -241,12 +280,12 @@ def _ext_data(d) -> _ExtData:
     out.d = d._address
     for name, arr in (("qpos", d.qpos), ("qvel", d.qvel), ("ctrl", d.ctrl), ("warm", d.qacc_warmstart),
                       ("site_xpos", d.site_xpos), ("xipos", d.xipos), ("xfrc", d.xfrc_applied),
-                      ("qfrc", d.qfrc_applied)):
+                      ("qfrc", d.qfrc_applied), ("qacc", d.qacc)):
         setattr(out, name, _ptr(arr))
     return out
 
 
-_EXT_FUNCTIONS = ("mj_step1", "mj_step2", "mj_fwdVelocity", "mj_objectVelocity")
+_EXT_FUNCTIONS = ("mj_step1", "mj_step2", "mj_fwdVelocity", "mj_objectVelocity", "mj_forward")
 
 
 def external_support(contact, m) -> str | None:
@@ -292,8 +331,8 @@ class NativeExternal:
         self.lib = library()
         self.m, self.d, self.aux = m, d, None  # kept alive while the C side holds their pointers
         e = self.e = _ExtModel()
-        e.step1, e.step2, e.fwd_velocity, e.objvel = (mujoco_function(f) for f in _EXT_FUNCTIONS)
-        e.m = m._address
+        e.step1, e.step2, e.fwd_velocity, e.objvel, e.forward = (mujoco_function(f) for f in _EXT_FUNCTIONS)
+        e.m, e.nbody = m._address, m.nbody
         e.data = _ext_data(d)
         e.nq, e.nv, e.nu, e.substeps = m.nq, m.nv, m.nu, int(contact.substeps)
         e.nfeet = len(contact.site_ids)
@@ -316,7 +355,7 @@ class NativeExternal:
         lo, hi = m.actuator_ctrlrange.T
         self._lo, self._hi = np.ascontiguousarray(lo, dtype=float), np.ascontiguousarray(hi, dtype=float)
         self._limited = np.ascontiguousarray(m.actuator_ctrllimited, dtype=np.intc)
-        self._work = np.empty(4 * self.nx + 2 * self.nu)
+        self._work = np.empty(4 * self.nx + 2 * self.nu + m.nv)
 
     def rollout(self, c: np.ndarray, G: np.ndarray, X: np.ndarray, U: np.ndarray, bound=None) -> int:
         """As :meth:`NativeRollout.__call__`, over env steps of the variant."""
@@ -327,17 +366,41 @@ class NativeExternal:
 
     def linearize(self, x, u, warm, eps: float, centred: bool):
         """(A (nx, nx), B (nx, nu)) of one env step at (x, u) with the contact solver's warm start
-        ``warm`` (nv), by the differences of :class:`validate.sim.Linearizer`."""
+        ``warm`` (nv), by the differences of :class:`validate.sim.Linearizer`. ``warm=None``: the C
+        code computes it on the main data as the Linearizer does (state and controls set, warm
+        start and applied forces zeroed, ``mj_forward``, the law, ``mj_forward``: its qacc)."""
         if self.aux is None:
             import mujoco
 
             self.aux = mujoco.MjData(self.m)
             self.e.aux = _ext_data(self.aux)
-        x, u, warm = (np.ascontiguousarray(a, dtype=float) for a in (x, u, warm))
+        x, u = (np.ascontiguousarray(a, dtype=float) for a in (x, u))
+        warm = None if warm is None else np.ascontiguousarray(warm, dtype=float)
         A = np.empty((self.nx, self.nx))
         B = np.empty((self.nx, self.nu))
-        self.lib.ext_linearize(self._ref, _ptr(x), _ptr(u), _ptr(warm), float(eps), int(bool(centred)),
+        self.lib.ext_linearize(self._ref, _ptr(x), _ptr(u), None if warm is None else _ptr(warm), float(eps),
+                               int(bool(centred)),
                                _ptr(self._lo), _ptr(self._hi),
                                self._limited.ctypes.data_as(ctypes.POINTER(ctypes.c_int)),
                                _ptr(A), _ptr(B), _ptr(self._work))
+        return A, B
+
+    def linearize_many(self, X, U, eps: float, centred: bool):
+        """:meth:`linearize` (its warm start computed in C) at every row of X (n, nx), U (n, nu),
+        in one call: (A (n, nx, nx), B (n, nx, nu))."""
+        if self.aux is None:
+            import mujoco
+
+            self.aux = mujoco.MjData(self.m)
+            self.e.aux = _ext_data(self.aux)
+        X, U = (np.ascontiguousarray(a, dtype=float) for a in (X, U))
+        n = X.shape[0]
+        if X.shape != (n, self.nx) or U.shape != (n, self.nu):
+            raise ValueError(f"linearize_many needs X (n, {self.nx}) and U (n, {self.nu}), got {X.shape}, {U.shape}")
+        A = np.empty((n, self.nx, self.nx))
+        B = np.empty((n, self.nx, self.nu))
+        self.lib.ext_linearize_many(self._ref, n, _ptr(X), _ptr(U), float(eps), int(bool(centred)),
+                                    _ptr(self._lo), _ptr(self._hi),
+                                    self._limited.ctypes.data_as(ctypes.POINTER(ctypes.c_int)),
+                                    _ptr(A), _ptr(B), _ptr(self._work))
         return A, B
