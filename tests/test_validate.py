@@ -393,7 +393,10 @@ def test_batched_c_linearisations_equal_the_per_point_ones(plan_default, variant
     """``Linearizer(native=True).many`` — MuJoCo's ``mjd_transitionFD`` called from C at every
     point (``mujoco``), or the external differences with their warm start computed in C
     (``smooth``) — gives the per-point Python calls' Jacobians bit for bit, forward and centred,
-    along the default plan's landing and stance (a control at its limit included)."""
+    along the default plan's landing and stance (a control at its limit included). Under
+    ``smooth`` no MuJoCo constraint is active on these states, so the warm start does not
+    change the steps: leaving the law out of its computation in C still passes here (tried);
+    a wrong centred flag in the MuJoCo loop fails it (tried)."""
     env = make_env("planar_hopper", variant, goal=plan_default.meta.get("goal"))
     q, v, u = plan_default.sample(np.arange(0.2, 0.5, 0.01))
     X, U = np.hstack((q, v)), u.copy()
