@@ -171,6 +171,16 @@ def _rollout_arrays(nx: int, nu: int, c, G, X, U):
     return np.ascontiguousarray(c, dtype=float), np.ascontiguousarray(G, dtype=float)
 
 
+def _batch_arrays(nx: int, nu: int, X, U):
+    """A batch of linearisation points as C expects them: X (n, nx), U (n, nu) contiguous
+    float64, and the outputs A (n, nx, nx), B (n, nx, nu) to fill."""
+    X, U = (np.ascontiguousarray(a, dtype=float) for a in (X, U))
+    n = X.shape[0]
+    if X.shape != (n, nx) or U.shape != (n, nu):
+        raise ValueError(f"the C linearisations need X (n, {nx}) and U (n, {nu}), got {X.shape}, {U.shape}")
+    return X, U, np.empty((n, nx, nx)), np.empty((n, nx, nu))
+
+
 #: the C stage-cost bound's largest state size (native.c MAX_NX)
 MAX_BOUND_NX = 64
 
@@ -214,13 +224,9 @@ class NativeTransitionFD:
 
     def __call__(self, X, U, eps: float, centred: bool):
         """(A (n, nx, nx), B (n, nx, nu)) at the rows of X (n, nx), U (n, nu)."""
-        X, U = (np.ascontiguousarray(a, dtype=float) for a in (X, U))
-        n = X.shape[0]
-        if X.shape != (n, self.nx) or U.shape != (n, self.nu):
-            raise ValueError(f"the C differences need X (n, {self.nx}) and U (n, {self.nu}), got {X.shape}, {U.shape}")
-        A = np.empty((n, self.nx, self.nx))
-        B = np.empty((n, self.nx, self.nu))
-        self.lib.fd_linearize_many(*self._fixed, n, _ptr(X), _ptr(U), float(eps), int(bool(centred)), _ptr(A), _ptr(B))
+        X, U, A, B = _batch_arrays(self.nx, self.nu, X, U)
+        self.lib.fd_linearize_many(*self._fixed, X.shape[0], _ptr(X), _ptr(U), float(eps), int(bool(centred)),
+                                   _ptr(A), _ptr(B))
         return A, B
 
 
@@ -364,16 +370,20 @@ class NativeExternal:
         return self.lib.ext_rollout(self._ref, T, _ptr(c), _ptr(G), _ptr(X), _ptr(U),
                                     None if bound is None else ctypes.byref(bound))
 
-    def linearize(self, x, u, warm, eps: float, centred: bool):
-        """(A (nx, nx), B (nx, nu)) of one env step at (x, u) with the contact solver's warm start
-        ``warm`` (nv), by the differences of :class:`validate.sim.Linearizer`. ``warm=None``: the C
-        code computes it on the main data as the Linearizer does (state and controls set, warm
-        start and applied forces zeroed, ``mj_forward``, the law, ``mj_forward``: its qacc)."""
+    def _make_aux(self):
+        """The linearisation's second MjData, made on first use."""
         if self.aux is None:
             import mujoco
 
             self.aux = mujoco.MjData(self.m)
             self.e.aux = _ext_data(self.aux)
+
+    def linearize(self, x, u, warm, eps: float, centred: bool):
+        """(A (nx, nx), B (nx, nu)) of one env step at (x, u) with the contact solver's warm start
+        ``warm`` (nv), by the differences of :class:`validate.sim.Linearizer`. ``warm=None``: the C
+        code computes it on the main data as the Linearizer does (state and controls set, warm
+        start and applied forces zeroed, ``mj_forward``, the law, ``mj_forward``: its qacc)."""
+        self._make_aux()
         x, u = (np.ascontiguousarray(a, dtype=float) for a in (x, u))
         warm = None if warm is None else np.ascontiguousarray(warm, dtype=float)
         A = np.empty((self.nx, self.nx))
@@ -388,18 +398,9 @@ class NativeExternal:
     def linearize_many(self, X, U, eps: float, centred: bool):
         """:meth:`linearize` (its warm start computed in C) at every row of X (n, nx), U (n, nu),
         in one call: (A (n, nx, nx), B (n, nx, nu))."""
-        if self.aux is None:
-            import mujoco
-
-            self.aux = mujoco.MjData(self.m)
-            self.e.aux = _ext_data(self.aux)
-        X, U = (np.ascontiguousarray(a, dtype=float) for a in (X, U))
-        n = X.shape[0]
-        if X.shape != (n, self.nx) or U.shape != (n, self.nu):
-            raise ValueError(f"linearize_many needs X (n, {self.nx}) and U (n, {self.nu}), got {X.shape}, {U.shape}")
-        A = np.empty((n, self.nx, self.nx))
-        B = np.empty((n, self.nx, self.nu))
-        self.lib.ext_linearize_many(self._ref, n, _ptr(X), _ptr(U), float(eps), int(bool(centred)),
+        self._make_aux()
+        X, U, A, B = _batch_arrays(self.nx, self.nu, X, U)
+        self.lib.ext_linearize_many(self._ref, X.shape[0], _ptr(X), _ptr(U), float(eps), int(bool(centred)),
                                     _ptr(self._lo), _ptr(self._hi),
                                     self._limited.ctypes.data_as(ctypes.POINTER(ctypes.c_int)),
                                     _ptr(A), _ptr(B), _ptr(self._work))
