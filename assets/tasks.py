@@ -186,7 +186,7 @@ _PLANAR_HOPPER = Task(
     goal_range=(-2.0, 2.0),
     base_bounds={1: (0.3, 2.0), 2: (-1.0, 1.0)},
     # MPC (2-cm CoM) at rest, six variants from five starts (2026-12-18): 3.2 / 4.4 / 5.0 of 6
-    # at 0.3 / 0.5 / 0.6 s (validate.controllers.mpc DEFAULT_HORIZONS' note)
+    # at 0.3 / 0.5 / 0.6 s (the note at validate.controllers.mpc.MPC_WEIGHTS)
     mpc_horizon=0.6,
 )
 

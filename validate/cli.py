@@ -106,13 +106,9 @@ def cmd_replay(args) -> int:
     if args.realtime and args.controller != "mpc":
         raise UsageError(f"--realtime applies to the mpc controller only, not {args.controller!r}")
     options = {}
-    if args.mpc_preset is not None:
-        from validate.controllers.mpc import PRESETS
-
+    if args.mpc_preset is not None:  # an unknown name is refused by mpc_settings, through replay
         if args.controller != "mpc":
             raise UsageError(f"--mpc-preset applies to the mpc controller only, not {args.controller!r}")
-        if args.mpc_preset not in PRESETS:
-            raise UsageError(f"unknown --mpc-preset {args.mpc_preset!r}; allowed: {', '.join(PRESETS)}")
         options["preset"] = args.mpc_preset
     if args.realtime:
         options["realtime"] = True

@@ -312,7 +312,7 @@ class Linearizer:
 
     def __call__(self, x: np.ndarray, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         if self._ext is not None:  # the C differences, their warm start computed in C as below
-            return self._ext.linearize(x, u, None, self.eps, self.centred)
+            return self._ext.linearize(x, u, self.eps, self.centred)
         x = np.asarray(x, dtype=float)
         u = np.asarray(u, dtype=float)
         A = np.zeros((self.nx, self.nx))

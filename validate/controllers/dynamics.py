@@ -152,13 +152,12 @@ class DirectDynamics:
         get_state, spec = mj.mj_getState, self._spec
         done = T
         if self.native:  # the same loop in C (validate/controllers/native.py), MuJoCo's own steps
-            bound = arrays = None
-            if stop_above is not None:
+            bound = None
+            if stop_above is not None:  # `arrays` keeps what the bound points into alive
                 problem, J = stop_above
                 bound, arrays = stage_bound(T, 2 * nv, problem.Xr, problem.Ur, problem.Qk, problem.R,
                                             self.lo, self.hi, J * (1.0 + 1e-9))
             done = self._rollout_c(c, G, X, U, bound)
-            del arrays
         elif self.external:
             for k in range(T):
                 u = U[k] = c[k] + G[k] @ X[k]
@@ -199,7 +198,7 @@ class DirectDynamics:
         js = np.flatnonzero(need)
         if js.size:
             a = idx[js]
-            self.A[a], self.B[a] = self.lin.many(X[js], U[:T][js])
+            self.A[a], self.B[a] = self.lin.many(X[js], U[js])
             self.Xl[a], self.Ul[a] = X[js], U[js]
         n = int(need.sum())
         self.linearized += n

@@ -209,8 +209,8 @@ class MPCSettings:
 #: hopper bouncing on its leg spring at t_f (base speed above the 0.25-m/s standing bar); a
 #: horizon that spans a flight and the landing after it (the planar plan's first flight lasts
 #: 0.34 s) lets the MPC see the landing it sets up. The 3D hopper keeps 0.3 s
-#: (5.0 of 6 there): its real-time factors (0.55x under ``mujoco``, 0.29-0.37x under
-#: ``smooth``) have no room for a longer one. Per task, not per robot: on the planar hopper's
+#: (5.0 of 6 there): its real-time factors (0.61x under ``mujoco``, 0.41x under ``smooth`` in
+#: the landing run; 0.29x in a slower run) have no room for a longer one. Per task, not per robot: on the planar hopper's
 #: ``step_up`` the 0.6-s horizon falls from every start, 0.3 s lands (assets/tasks.py)
 MPC_WEIGHTS = {"base_pos": 0.02}
 

@@ -262,6 +262,19 @@ static void feedback(int nx, int nu, int k, const double *c, const double *G, co
     }
 }
 
+/* A linearisation point as validate/sim.py Linearizer._set writes it into an MjData's arrays:
+ * state x (nq + nv) and controls u set, the solver warm start and the applied forces zeroed
+ * (the data's time is left alone: no force here depends on it). */
+static void set_point(double *qpos, double *qvel, double *ctrl, double *warm, double *xfrc, double *qfrc, int nq,
+                      int nv, int nu, int nbody, const double *x, const double *u) {
+    memcpy(qpos, x, sizeof(double) * nq);
+    memcpy(qvel, x + nq, sizeof(double) * nv);
+    memcpy(ctrl, u, sizeof(double) * nu);
+    memset(warm, 0, sizeof(double) * nv);
+    memset(xfrc, 0, sizeof(double) * 6 * nbody);
+    memset(qfrc, 0, sizeof(double) * nv);
+}
+
 /* The closed-loop rollout of validate/controllers/dynamics.py (DirectDynamics.rollout) on a
  * MuJoCo-contact variant: u_k = c_k + G_k x_k, then one mj_step, x_{k+1} = (qpos, qvel).
  * mj_step is MuJoCo's own, called through the pointer `step` (libmujoco, already loaded by the
@@ -417,12 +430,7 @@ int ext_rollout(const ext_model *e, int T, const double *c, const double *G, dou
  * the force law, mj_forward again; its qacc. */
 static void ext_warm(const ext_model *e, const double *x, const double *u, double *warm) {
     const ext_data *D = &e->data;
-    memcpy(D->qpos, x, sizeof(double) * e->nq);
-    memcpy(D->qvel, x + e->nq, sizeof(double) * e->nv);
-    memcpy(D->ctrl, u, sizeof(double) * e->nu);
-    memset(D->warm, 0, sizeof(double) * e->nv);
-    memset(D->xfrc, 0, sizeof(double) * 6 * e->nbody);
-    memset(D->qfrc, 0, sizeof(double) * e->nv);
+    set_point(D->qpos, D->qvel, D->ctrl, D->warm, D->xfrc, D->qfrc, e->nq, e->nv, e->nu, e->nbody, x, u);
     e->forward(e->m, D->d);
     ext_apply(e, D);
     e->forward(e->m, D->d);
@@ -470,23 +478,20 @@ static void ext_step_skip(const ext_model *e, const double *x, const double *u, 
 
 /* Linearizer.__call__'s own finite differences: A (nx, nx), B (nx, nu) row-major, nx = nq + nv
  * (= 2 nv: hinge and slide joints only, checked by the caller); limited[j] != 0 where actuator
- * j is ctrllimited to [lo, hi]; work: 4 nx + 2 nu + nv doubles. warm: the contact solver's warm
- * start at (x, u), or NULL: computed here (ext_warm, on the main data, as Linearizer.__call__
- * does before its own loop). The same perturbations, one-sided
+ * j is ctrllimited to [lo, hi]; work: 4 nx + 2 nu + nv doubles. The contact solver's warm start
+ * at (x, u) is computed first (ext_warm, on the main data, as Linearizer.__call__ does before
+ * its own loop). The same perturbations, one-sided
  * rule at the control limits and divisions as the Python loop; the columns of B first, then
  * those of the velocities (their first substeps reuse the aux data's stages computed once at
  * (x, u): mj_step1 there), then the positions (full steps). The data's time and applied
  * forces are the caller's (Linearizer._set); the laws rewrite the forces they own. */
-void ext_linearize(const ext_model *e, const double *x, const double *u, const double *warm, double eps,
-                   int centred, const double *lo, const double *hi, const int *limited, double *A, double *B,
-                   double *work) {
+static void ext_linearize(const ext_model *e, const double *x, const double *u, double eps, int centred,
+                          const double *lo, const double *hi, const int *limited, double *A, double *B,
+                          double *work) {
     int nq = e->nq, nx = e->nq + e->nv, nu = e->nu;
     double *base = work, *up = work + nx, *dn = work + 2 * nx, *xp = work + 3 * nx, *uu = work + 4 * nx;
-    double *um = uu + nu, *own = um + nu; /* own: the warm start when the caller gives none */
-    if (!warm) {
-        ext_warm(e, x, u, own);
-        warm = own;
-    }
+    double *um = uu + nu, *warm = um + nu;
+    ext_warm(e, x, u, warm);
     ext_set(e, &e->aux, x, u, warm);
     e->step1(e->m, e->aux.d); /* the position and velocity stages at (x, u), kept in aux */
     if (!centred) ext_step_skip(e, x, u, warm, 2, base);
@@ -543,14 +548,13 @@ void ext_linearize_many(const ext_model *e, int n, const double *X, const double
                         double *work) {
     int nx = e->nq + e->nv, nu = e->nu;
     for (int k = 0; k < n; ++k)
-        ext_linearize(e, X + (size_t)k * nx, U + (size_t)k * nu, NULL, eps, centred, lo, hi, limited,
+        ext_linearize(e, X + (size_t)k * nx, U + (size_t)k * nu, eps, centred, lo, hi, limited,
                       A + (size_t)k * nx * nx, B + (size_t)k * nx * nu, work);
 }
 
 /* 4. MuJoCo's own finite differences (mjd_transitionFD) at n points of a MuJoCo-contact variant,
  * as validate/sim.py Linearizer.__call__ does them one Python call at a time: per point the
- * state and controls are set, the solver warm start and the applied forces zeroed
- * (Linearizer._set; the data's time is left alone: no force here depends on it), mj_forward,
+ * point is set (set_point), mj_forward,
  * then mjd_transitionFD into A (n, nx, nx) and B (n, nx, nu). fd and forward point into the
  * bindings' libmujoco; qpos … qfrc are the caller's MjData arrays. */
 typedef void (*mjd_fd_fn)(const void *m, void *d, double eps, unsigned char centred, double *A, double *B,
@@ -561,13 +565,7 @@ void fd_linearize_many(mjd_fd_fn fd, mj_step_fn forward, const void *m, void *d,
                        int n, const double *X, const double *U, double eps, int centred, double *A, double *B) {
     int nx = nq + nv;
     for (int k = 0; k < n; ++k) {
-        const double *x = X + (size_t)k * nx;
-        memcpy(qpos, x, sizeof(double) * nq);
-        memcpy(qvel, x + nq, sizeof(double) * nv);
-        memcpy(ctrl, U + (size_t)k * nu, sizeof(double) * nu);
-        memset(warm, 0, sizeof(double) * nv);
-        memset(xfrc, 0, sizeof(double) * 6 * nbody);
-        memset(qfrc, 0, sizeof(double) * nv);
+        set_point(qpos, qvel, ctrl, warm, xfrc, qfrc, nq, nv, nu, nbody, X + (size_t)k * nx, U + (size_t)k * nu);
         forward(m, d);
         fd(m, d, eps, (unsigned char)(centred != 0), A + (size_t)k * nx * nx, B + (size_t)k * nx * nu, NULL, NULL);
     }

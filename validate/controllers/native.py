@@ -85,9 +85,6 @@ def _compile() -> ctypes.CDLL | None:
     lib.ext_model_size.argtypes = []
     lib.ext_rollout.restype = ctypes.c_int
     lib.ext_rollout.argtypes = [ctypes.c_void_p, ctypes.c_int] + [p] * 4 + [ctypes.c_void_p]
-    lib.ext_linearize.restype = None
-    lib.ext_linearize.argtypes = ([ctypes.c_void_p] + [p] * 3 + [ctypes.c_double, ctypes.c_int] + [p] * 2
-                                  + [ctypes.POINTER(ctypes.c_int)] + [p] * 3)
     lib.fd_linearize_many.restype = None
     lib.fd_linearize_many.argtypes = ([ctypes.c_void_p] * 4 + [p] * 6 + [ctypes.c_int] * 5 + [p] * 2
                                       + [ctypes.c_double, ctypes.c_int] + [p] * 2)
@@ -378,26 +375,17 @@ class NativeExternal:
             self.aux = mujoco.MjData(self.m)
             self.e.aux = _ext_data(self.aux)
 
-    def linearize(self, x, u, warm, eps: float, centred: bool):
-        """(A (nx, nx), B (nx, nu)) of one env step at (x, u) with the contact solver's warm start
-        ``warm`` (nv), by the differences of :class:`validate.sim.Linearizer`. ``warm=None``: the C
-        code computes it on the main data as the Linearizer does (state and controls set, warm
-        start and applied forces zeroed, ``mj_forward``, the law, ``mj_forward``: its qacc)."""
-        self._make_aux()
-        x, u = (np.ascontiguousarray(a, dtype=float) for a in (x, u))
-        warm = None if warm is None else np.ascontiguousarray(warm, dtype=float)
-        A = np.empty((self.nx, self.nx))
-        B = np.empty((self.nx, self.nu))
-        self.lib.ext_linearize(self._ref, _ptr(x), _ptr(u), None if warm is None else _ptr(warm), float(eps),
-                               int(bool(centred)),
-                               _ptr(self._lo), _ptr(self._hi),
-                               self._limited.ctypes.data_as(ctypes.POINTER(ctypes.c_int)),
-                               _ptr(A), _ptr(B), _ptr(self._work))
-        return A, B
+    def linearize(self, x, u, eps: float, centred: bool):
+        """(A (nx, nx), B (nx, nu)) of one env step at (x, u) by the differences of
+        :class:`validate.sim.Linearizer`, the contact solver's warm start computed in C as the
+        Linearizer does (state and controls set, warm start and applied forces zeroed,
+        ``mj_forward``, the law, ``mj_forward``: its qacc)."""
+        A, B = self.linearize_many(np.asarray(x, dtype=float)[None], np.asarray(u, dtype=float)[None], eps, centred)
+        return A[0], B[0]
 
     def linearize_many(self, X, U, eps: float, centred: bool):
-        """:meth:`linearize` (its warm start computed in C) at every row of X (n, nx), U (n, nu),
-        in one call: (A (n, nx, nx), B (n, nx, nu))."""
+        """:meth:`linearize` at every row of X (n, nx), U (n, nu), in one call: (A (n, nx, nx),
+        B (n, nx, nu))."""
         self._make_aux()
         X, U, A, B = _batch_arrays(self.nx, self.nu, X, U)
         self.lib.ext_linearize_many(self._ref, X.shape[0], _ptr(X), _ptr(U), float(eps), int(bool(centred)),
