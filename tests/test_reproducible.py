@@ -44,3 +44,36 @@ def test_3d_plan_is_the_same_with_or_without_a_threaded_environment(tmp_path):
     assert child["cost"] == here.cost
     from trajopt.trajectory import Trajectory
     np.testing.assert_array_equal(Trajectory.load(tmp_path / "child.npz").q, here.trajectory.q)
+
+
+def test_a_warm_solver_given_the_cold_solvers_derivatives_takes_the_same_steps():
+    """solve() builds the homotopy's warm-start solver from the cold solver's own derivative
+    functions (trajopt.solve._derivatives_of) instead of generating them again: restarted from
+    the same primal-dual point, it must take the same iterations to the same plan, bit for bit,
+    as a solver that generated its own."""
+    import casadi as ca
+
+    from trajopt.problem import Problem
+    from trajopt.schemes import get_scheme
+    from trajopt.solve import WARM_START_OPTIONS, _derivatives_of, _solver_options
+    from trajopt.transcription import Transcription
+
+    # the rest continuation's two stages (trajopt.solve): a free end, then a_N = 0 from there
+    tr = Transcription(Problem.for_task("planar_hopper", nodes=12), get_scheme("hermite_simpson"))
+    lbx_free, ubx_free = tr.lbx.copy(), tr.ubx.copy()
+    lbx_free[tr.nodes[-1].a], ubx_free[tr.nodes[-1].a] = -np.inf, np.inf
+    opts = _solver_options("ipopt", False, 3000)
+    cold = ca.nlpsol("cold", "ipopt", tr.nlp, opts)
+    p = np.concatenate([[0.0], tr.contact_parameters_default()])
+    first = cold(x0=tr.initial_guess(None), p=p, lbx=lbx_free, ubx=ubx_free, lbg=tr.lbg, ubg=tr.ubg)
+    assert cold.stats()["success"]
+    restart = dict(x0=first["x"], lam_x0=first["lam_x"], lam_g0=first["lam_g"], p=p,
+                   lbx=tr.lbx, ubx=tr.ubx, lbg=tr.lbg, ubg=tr.ubg)
+    runs = []
+    for name, extra in (("own", {}), ("shared", _derivatives_of(cold))):
+        warm = ca.nlpsol(name, "ipopt", tr.nlp, {**opts, **WARM_START_OPTIONS, **extra})
+        runs.append((np.asarray(warm(**restart)["x"]).ravel(), warm.stats()["iter_count"]))
+        assert warm.stats()["success"]
+    (x_own, it_own), (x_shared, it_shared) = runs
+    assert it_own == it_shared > 1
+    np.testing.assert_array_equal(x_own, x_shared)

@@ -22,6 +22,7 @@ import numpy as np
 
 from assets.provenance import environment
 from trajopt.blas import pin_blas_threads
+from trajopt.heap import keep_heap_memory
 from trajopt.contact import get_contact_model
 from trajopt.problem import Problem
 from trajopt.schemes import get_scheme
@@ -155,6 +156,16 @@ def _solver_options(solver: str, verbose: bool, max_iter: int, max_wall_time: fl
     raise ValueError(f"unknown solver {solver!r}; allowed: {', '.join(SOLVERS)}")
 
 
+def _derivatives_of(nlp_solver) -> dict:
+    """The IPOPT solver's own derivative functions (objective gradient, constraint Jacobian,
+    Lagrangian Hessian), as options for another IPOPT solver of the same NLP: CasADi then skips
+    generating them again, which is most of a solver's build (measured, HS soft: planar hop
+    0.74 → 0.18 s, 3D hop 4.5 → 0.5 s). The functions are the same objects, so both solvers
+    take bit-for-bit the same steps."""
+    return {"grad_f": nlp_solver.get_function("nlp_grad_f"), "jac_g": nlp_solver.get_function("nlp_jac_g"),
+            "hess_lag": nlp_solver.get_function("nlp_hess_l")}
+
+
 def solve(problem: Problem, scheme: str = "hermite_simpson", solver: str = "ipopt",
           warm_start: Trajectory | None = None, verbose: bool = False,
           complementarity: str = "relaxed", eps_final: float = 1e-6, max_iter: int = 3000,
@@ -195,6 +206,7 @@ def solve(problem: Problem, scheme: str = "hermite_simpson", solver: str = "ipop
     point alone took +33 / +37 / +100 / +448 (``hop_around`` 66 s instead of 32 s of CPU).
     """
     pin_blas_threads()  # the same plan in every process (trajopt.blas)
+    keep_heap_memory()  # MUMPS's workspace stays mapped between factorisations (trajopt.heap)
     sch = get_scheme(scheme)
     if solver not in SOLVERS:
         raise ValueError(f"unknown solver {solver!r}; allowed: {', '.join(SOLVERS)}")
@@ -247,8 +259,9 @@ def solve(problem: Problem, scheme: str = "hermite_simpson", solver: str = "ipop
             lbx_free[tr.nodes[-1].a], ubx_free[tr.nodes[-1].a] = -np.inf, np.inf
             schedule.append(schedule[-1])
         warm_solver = None
+        shared = _derivatives_of(nlp_solver) if solver == "ipopt" else {}
         if solver == "ipopt" and len(schedule) > 1:  # later stages restart IPOPT from the previous primal-dual point
-            warm_solver = ca.nlpsol("nlp_warm", plugin, tr.nlp, {**opts, **WARM_START_OPTIONS})
+            warm_solver = ca.nlpsol("nlp_warm", plugin, tr.nlp, {**opts, **WARM_START_OPTIONS, **shared})
         build_s = time.perf_counter() - t_build
         lam_x = lam_g = None
         stages, iterations, t0, cpu0 = [], 0, time.perf_counter(), time.process_time()
@@ -257,7 +270,7 @@ def solve(problem: Problem, scheme: str = "hermite_simpson", solver: str = "ipop
         staged_depth = bool(depth_rows.any()) and n_free > 1
         # the bounded first stage, tried with an iteration cap (the planar hop and the biped
         # converge in 215-265 iterations; the 3D hopper's infeasible try ran 2623 before IPOPT said so)
-        probe_solver = (ca.nlpsol("nlp_depth", plugin, tr.nlp, {**opts, "ipopt.max_iter": min(max_iter, DEPTH_PROBE_ITER)})
+        probe_solver = (ca.nlpsol("nlp_depth", plugin, tr.nlp, {**opts, **shared, "ipopt.max_iter": min(max_iter, DEPTH_PROBE_ITER)})
                         if staged_depth and solver == "ipopt" else nlp_solver)
         for stage, (eps, pc) in enumerate(schedule):
             if interrupted:  # a Ctrl-C while the solvers were built
