@@ -236,8 +236,10 @@ def _fmt(row: dict) -> str:
 
 
 def machine() -> dict:
+    from assets.provenance import environment
+
     return {"cpus": os.cpu_count(), "platform": platform.platform(), "python": platform.python_version(),
-            "load_avg_1min": os.getloadavg()[0]}
+            "load_avg_1min": os.getloadavg()[0], "environment": environment()}
 
 
 #: a stance carries at least this normal force (a hard-contact foot skimming the ground unloaded
