@@ -330,12 +330,19 @@ def main(argv=None) -> int:
         out["tasks"] = bench_tasks(max(1, min(args.repeats, 3)), args.schemes, args.contacts or ("soft",), args.robots)
     if args.what in ("scaling", "all"):
         out["scaling"] = bench_scaling()
+    return finish(out, args.json)
+
+
+def finish(out: dict, json_path: str | None) -> int:
+    """Notes the load at the end, writes ``out`` to ``json_path`` (atomically, if given) and
+    prints it as one JSON line (the last line of stdout, which ``python -m benchmarks`` keeps)."""
+    from pathlib import Path
+
+    from assets.outputs import write_text
+
     out["machine"]["load_avg_1min_end"] = os.getloadavg()[0]
-    text = json.dumps(out, indent=1, default=float)
-    if args.json:
-        from assets.outputs import write_text
-        from pathlib import Path
-        write_text(Path(args.json), text)
+    if json_path:
+        write_text(Path(json_path), json.dumps(out, indent=1, default=float))
     print(json.dumps(out, default=float))
     return 0
 

@@ -265,7 +265,7 @@ def main(argv=None) -> int:
     parser.add_argument("--coarse-nodes", nargs="+", type=int, default=[20, 30])
     parser.add_argument("--json", default=None, help="also write the figures to this JSON file")
     args = parser.parse_args(argv)
-    from benchmarks.bench_planner import machine
+    from benchmarks.bench_planner import finish, machine
     from trajopt.blas import pin_blas_threads
 
     pin_blas_threads()  # as trajopt.solve does, for the rows that call IPOPT directly
@@ -280,15 +280,7 @@ def main(argv=None) -> int:
         out["options"] = bench_options(max(1, min(args.repeats, 3)))
     if args.what in ("coarse", "all"):
         out["coarse"] = bench_coarse(args.coarse_nodes)
-    out["machine"]["load_avg_1min_end"] = os.getloadavg()[0]
-    text = json.dumps(out, indent=1, default=float)
-    if args.json:
-        from assets.outputs import write_text
-
-        write_text(Path(args.json), text)
-    print(json.dumps(out, default=float))
-    return 0
-
+    return finish(out, args.json)
 
 if __name__ == "__main__":
     sys.exit(main())
