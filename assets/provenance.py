@@ -83,3 +83,14 @@ def versions_line(env: dict | None = None) -> str:
     if commit:
         parts.append(f"commit {commit[:10]}{'+dirty' if commit.endswith('+dirty') else ''}")
     return ", ".join(parts)
+
+
+def table_source(command: str, measured: str, env: dict | None = None, machine_note: str = "") -> dict:
+    """The ``source`` of a docs/results table (scripts/results_doc.py): the command, when it was
+    measured, this machine (cores, architecture, kernel; ``machine_note`` appended) and the
+    versions of ``env`` (default: this interpreter's)."""
+    import os
+
+    machine = f"{os.cpu_count()} cores ({platform.machine()}, {platform.system()} {platform.release().split('-')[0]})"
+    return {"command": command, "measured": measured, "machine": machine + machine_note,
+            "versions": versions_line(env or environment()) + " (requirements/lock.txt)"}

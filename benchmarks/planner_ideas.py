@@ -67,8 +67,7 @@ def _transcription(robot: str):
 
 def _args(tr, w0=None) -> dict:
     """One IPOPT call on the transcription's NLP with a free end (the first stage of solve)."""
-    lbx, ubx = tr.lbx.copy(), tr.ubx.copy()
-    lbx[tr.nodes[-1].a], ubx[tr.nodes[-1].a] = -np.inf, np.inf
+    lbx, ubx = tr.free_end_bounds()
     return dict(x0=tr.initial_guess(None) if w0 is None else w0, lbx=lbx, ubx=ubx, lbg=tr.lbg, ubg=tr.ubg,
                 p=np.concatenate([[0.0], tr.contact_parameters_default()]))
 

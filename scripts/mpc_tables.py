@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import platform
 import statistics
 import sys
 from pathlib import Path
@@ -22,15 +21,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from assets.outputs import write_text  # noqa: E402
-from assets.provenance import environment, versions_line  # noqa: E402
-
-
-def _source(command: str, measured: str) -> dict:
-    import os
-
-    machine = f"{os.cpu_count()} cores ({platform.machine()}, {platform.system()} {platform.release().split('-')[0]})"
-    return {"command": command, "measured": measured, "machine": machine,
-            "versions": versions_line(environment()) + " (requirements/lock.txt)"}
+from assets.provenance import table_source  # noqa: E402
 
 
 def _outcomes(row: dict) -> list[bool]:
@@ -75,7 +66,7 @@ def quality(runs: list[dict], measured: str) -> dict:
         for label, table in zip(labels, keyed)) + " of 6" for robot in at_rest[labels[0]])
     return {"title": "MPC on the 18 replays of the task-default plans: success (within 5 cm, standing at t_f) "
                      "and final goal error (m), per preset",
-            "source": _source("python -m benchmarks.mpc_quality run --plans DIR --label P --options "
+            "source": table_source("python -m benchmarks.mpc_quality run --plans DIR --label P --options "
                               "'{\"preset\": \"P\"}' (the MPC replay's default stop rule: a fall)", measured),
             "notes": f"Within 5 cm: {', '.join(within)} of 18. At rest per robot: {rest}."
                      + (f" In brackets: successes of the same replay from starts perturbed by N(0, σ²) in every "
@@ -97,7 +88,7 @@ def speed(bench: dict, measured: str) -> dict:
         rows.append([c["robot"], c["sim_contact"], c["preset"], f"{c['real_time_factor']:.3f}×", ratio, share])
     presets = ",".join(dict.fromkeys(c["preset"] for c in cells))  # as timed, in order
     return {"title": "MPC replay speed (real-time factor, median of the repeats; legacy timed in the same run)",
-            "source": _source("python -m benchmarks.bench_replay --robots planar_hopper,hopper3d,biped "
+            "source": table_source("python -m benchmarks.bench_replay --robots planar_hopper,hopper3d,biped "
                               f"--sim-contacts mujoco,smooth --controllers mpc --mpc-presets {presets} "
                               "--repeats 3 --legacy-repeats 1 --plans DIR", measured),
             "notes": "Targets of the MPC issue: planar hopper under mujoco ≥ 1.0×, biped and 3D hopper ≥ 0.5×, "

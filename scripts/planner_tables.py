@@ -14,15 +14,13 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
-import platform
 import sys
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from assets.outputs import write_text  # noqa: E402
-from assets.provenance import environment, versions_line  # noqa: E402
+from assets.provenance import environment, table_source  # noqa: E402
 
 #: issue 16's wall-clock targets (Hermite-Simpson, default N), s
 TARGETS_S = {("planar_hopper", "soft"): 1, ("planar_hopper", "hard_noslip"): 5, ("planar_hopper", "hard_coulomb"): 5,
@@ -31,16 +29,13 @@ TARGETS_S = {("planar_hopper", "soft"): 1, ("planar_hopper", "hard_noslip"): 5, 
 ROBOT_ORDER = ("planar_hopper", "biped", "hopper3d")
 
 
-def _source(command: str, measured: str, loads, env: dict | None) -> dict:
-    machine = (f"{os.cpu_count()} cores ({platform.machine()}, {platform.system()} "
-               f"{platform.release().split('-')[0]}), load average {min(loads):.1f}-{max(loads):.1f} over the runs")
-    return {"command": command, "measured": measured, "machine": machine,
-            "versions": versions_line(env or environment()) + " (requirements/lock.txt)"}
-
-
 def _loads(bench: dict) -> list[float]:
     m = bench.get("machine", {})
     return [v for v in (m.get("load_avg_1min"), m.get("load_avg_1min_end")) if v is not None]
+
+
+def _load_note(loads) -> str:
+    return f", load average {min(loads):.1f}-{max(loads):.1f} over the runs" if loads else ""
 
 
 def _verdict(cell: dict) -> str:
@@ -72,8 +67,8 @@ def baseline(benches: list[dict], measured: str, env: dict) -> dict:
     return {
         "title": (f"Hermite-Simpson from nothing at the task's N: now against the old settings, same run "
                   f"({met} of {len(rows)} within issue 16's target)"),
-        "source": _source("python -m benchmarks.bench_planner baseline --json F (per robot group, side by side)",
-                          measured, loads, env),
+        "source": table_source("python -m benchmarks.bench_planner baseline --json F (per robot group, side by side)",
+                               measured, env, _load_note(loads)),
         "notes": ("Target: issue 16's wall-clock bound, s. Old: no soft start (the hard solve starts from the task's "
                   "guess). Time: CPU / wall s of the whole solve from nothing, CasADi's build and the soft start "
                   "included, median of the repeats; cost: the NLP's objective. Audit: trajopt.audit on the plan "
@@ -120,7 +115,8 @@ def ideas(bench: dict, measured: str, env: dict) -> dict:
                      f"iterations, cost {b['cost']:.2f}", f"{r['ratio']:.2f}"])
     return {
         "title": "What each speed idea bought the planner (default tasks, soft, Hermite-Simpson, against the default in the same run)",
-        "source": _source("python -m benchmarks.planner_ideas all --json F", measured, _loads(bench), env),
+        "source": table_source("python -m benchmarks.planner_ideas all --json F", measured, env,
+                               _load_note(_loads(bench))),
         "notes": ("Ratio: the idea's time over its baseline's (< 1 is faster). Solve times exclude CasADi's build "
                   "and are one IPOPT call with a free end (the first stage of trajopt.solve) except the heap and "
                   "coarse rows, which are whole solves; build, heap and options rows are medians of the repeats."),

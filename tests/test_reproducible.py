@@ -60,8 +60,7 @@ def test_a_warm_solver_given_the_cold_solvers_derivatives_takes_the_same_steps()
 
     # the rest continuation's two stages (trajopt.solve): a free end, then a_N = 0 from there
     tr = Transcription(Problem.for_task("planar_hopper", nodes=12), get_scheme("hermite_simpson"))
-    lbx_free, ubx_free = tr.lbx.copy(), tr.ubx.copy()
-    lbx_free[tr.nodes[-1].a], ubx_free[tr.nodes[-1].a] = -np.inf, np.inf
+    lbx_free, ubx_free = tr.free_end_bounds()
     opts = _solver_options("ipopt", False, 3000)
     cold = ca.nlpsol("cold", "ipopt", tr.nlp, opts)
     p = np.concatenate([[0.0], tr.contact_parameters_default()])
@@ -69,11 +68,14 @@ def test_a_warm_solver_given_the_cold_solvers_derivatives_takes_the_same_steps()
     assert cold.stats()["success"]
     restart = dict(x0=first["x"], lam_x0=first["lam_x"], lam_g0=first["lam_g"], p=p,
                    lbx=tr.lbx, ubx=tr.ubx, lbg=tr.lbg, ubg=tr.ubg)
-    runs = []
+    runs, hessians = [], []
     for name, extra in (("own", {}), ("shared", _derivatives_of(cold))):
         warm = ca.nlpsol(name, "ipopt", tr.nlp, {**opts, **WARM_START_OPTIONS, **extra})
         runs.append((np.asarray(warm(**restart)["x"]).ravel(), warm.stats()["iter_count"]))
         assert warm.stats()["success"]
+        hessians.append(hash(warm.get_function("nlp_hess_l")))  # CasADi hashes the function object
+    # the shared solver evaluates the cold solver's own Hessian object, the other one its own
+    assert hessians == [hessians[0], hash(cold.get_function("nlp_hess_l"))] and hessians[0] != hessians[1]
     (x_own, it_own), (x_shared, it_shared) = runs
     assert it_own == it_shared > 1
     np.testing.assert_array_equal(x_own, x_shared)

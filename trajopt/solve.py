@@ -159,9 +159,9 @@ def _solver_options(solver: str, verbose: bool, max_iter: int, max_wall_time: fl
 def _derivatives_of(nlp_solver) -> dict:
     """The IPOPT solver's own derivative functions (objective gradient, constraint Jacobian,
     Lagrangian Hessian), as options for another IPOPT solver of the same NLP: CasADi then skips
-    generating them again, which is most of a solver's build (measured, HS soft: planar hop
-    0.74 → 0.18 s, 3D hop 4.5 → 0.5 s). The functions are the same objects, so both solvers
-    take bit-for-bit the same steps."""
+    generating them again, which is most of a solver's build (``benchmarks.planner_ideas build``,
+    HS soft, median of 3: planar hop 0.86 → 0.27 s, biped 2.04 → 0.85 s, 3D hop 5.71 → 1.61 s).
+    The functions are the same objects, so both solvers take bit-for-bit the same steps."""
     return {"grad_f": nlp_solver.get_function("nlp_grad_f"), "jac_g": nlp_solver.get_function("nlp_jac_g"),
             "hess_lag": nlp_solver.get_function("nlp_hess_l")}
 
@@ -254,9 +254,8 @@ def solve(problem: Problem, scheme: str = "hermite_simpson", solver: str = "ipop
             schedule = [(e, pc0) for e in eps_list]
         n_free = len(schedule)  # the homotopy's stages; the rest stage (if any) repeats the last
         # bounds per stage: the homotopy with a free end (a_N unbounded), then the transcription's own
-        lbx_free, ubx_free = tr.lbx.copy(), tr.ubx.copy()
+        lbx_free, ubx_free = tr.free_end_bounds() if rest_stage else (tr.lbx, tr.ubx)
         if rest_stage:
-            lbx_free[tr.nodes[-1].a], ubx_free[tr.nodes[-1].a] = -np.inf, np.inf
             schedule.append(schedule[-1])
         warm_solver = None
         shared = _derivatives_of(nlp_solver) if solver == "ipopt" else {}

@@ -153,6 +153,13 @@ class Transcription:
         return ca.Function("point", [q, v, a, u, z, pc], outputs,
                            ["q", "v", "a", "u", "z", "pc"], ["residual", "forces", "ineq", "products", "f_ext"])
 
+    def free_end_bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """(lbx, ubx) with the last node's accelerations unbounded: the rest continuation's
+        free-end stages (trajopt.solve), before a_N is bounded to zero."""
+        lbx, ubx = self.lbx.copy(), self.ubx.copy()
+        lbx[self.nodes[-1].a], ubx[self.nodes[-1].a] = -np.inf, np.inf
+        return lbx, ubx
+
     def contact_parameters_default(self) -> np.ndarray:
         """(n_pc,) the contact model's NLP parameters as the MJCF sets them (soft: f0, κ)."""
         c = self.problem.contact

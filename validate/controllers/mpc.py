@@ -208,10 +208,11 @@ class MPCSettings:
 #: 0.5 s. At 0.3 s the small hops the planar plan makes on its way to rest leave the simulated
 #: hopper bouncing on its leg spring at t_f (base speed above the 0.25-m/s standing bar); a
 #: horizon that spans a flight and the landing after it (the planar plan's first flight lasts
-#: 0.34 s) lets the MPC see the landing it sets up. The 3D hopper keeps 0.3 s
-#: (5.0 of 6 there): its real-time factors (0.61x under ``mujoco``, 0.41x under ``smooth`` in
-#: the landing run; 0.29x in a slower run) have no room for a longer one. Per task, not per robot: on the planar hopper's
-#: ``step_up`` the 0.6-s horizon falls from every start, 0.3 s lands (assets/tasks.py)
+#: 0.34 s) lets the MPC see the landing it sets up. The 3D hopper keeps 0.3 s (5.0 of 6
+#: there): its real-time factors (0.61x under ``mujoco``, 0.41x under ``smooth`` in the
+#: landing run; 0.29x in a slower run) have no room for a longer one. Per task, not per robot:
+#: on the planar hopper's ``step_up`` the 0.6-s horizon falls from every start, 0.3 s lands
+#: (assets/tasks.py)
 MPC_WEIGHTS = {"base_pos": 0.02}
 
 _DIRECT = dict(dynamics="direct", relinearize_tol=0.1, prediction_tol=1e-3, solver=MPC_SETTINGS, fd_centred=False)
