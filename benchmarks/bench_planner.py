@@ -7,6 +7,8 @@
     python -m benchmarks.bench_planner tasks     [--repeats 3] [--schemes S ...]  # the harder tasks, soft
     python -m benchmarks.bench_planner mx                        # textbook MX vs our SX, ratio
     python -m benchmarks.bench_planner baseline  [--repeats 5] [--robots R ...]  # robot x contact, HS: now vs old settings
+    python -m benchmarks.bench_planner library   [--repeats 5] [--robots R ...]  # from nothing vs from a plan library
+    python -m benchmarks.bench_planner library-random [--tasks 20]               # the random tasks from a plan library
     python -m benchmarks.bench_planner all --json results/bench_planner.json
 
 Times: ``solve_time_s`` is the solver's wall-clock (IPOPT iterations, excluding the one-off
@@ -25,6 +27,7 @@ import platform
 import statistics
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -231,6 +234,115 @@ def bench_baseline(repeats: int, robots, contacts=None) -> list[dict]:
     return rows
 
 
+#: library mode (bench_library): the library's tasks around each robot's default goal (the
+#: default itself left out), and the grids of the random-task suites (goal × start height)
+LIBRARY_GOALS = {"planar_hopper": ([0.8], [1.2]), "biped": ([0.8], [1.2]), "hopper3d": ([0.4, 0.6], [0.6, 0.4])}
+LIBRARY_GRIDS = {"planar_hopper": ([[0.5], [0.9], [1.3]], [0.15, 0.35]), "biped": ([[0.6], [0.9], [1.2]], [None]),
+                 "hopper3d": ([[0.2, 0.2], [0.2, 0.6], [0.6, 0.2], [0.6, 0.6]], [None])}
+
+
+def _timed(call):
+    t0, c0 = time.perf_counter(), time.process_time()
+    result = call()
+    return result, time.perf_counter() - t0, time.process_time() - c0
+
+
+def bench_library(repeats: int, robots, contacts=None, baseline_repeats: int = 1) -> list[dict]:
+    """Library mode against the default, per robot × contact model (HS, the task's N), in one
+    process: the default task solved from nothing (``baseline_repeats``, the times of
+    ``baseline``), then the tasks of ``LIBRARY_GOALS`` solved from nothing into a plan library
+    (``solve(shared_build=True)``: the first builds the solvers), then the default task
+    ``repeats`` times from the library's nearest plan (``trajopt.library.solve_from_library``,
+    the solvers already built). Times are wall / CPU of the whole call: transcription, cache
+    look-up, loading the library plan, the solve; a hard solve from nothing includes its soft
+    start. Also cost, goal error and the audit of both plans."""
+    import tempfile
+
+    from trajopt.audit import audit
+    from trajopt.contact import CONTACT_MODELS
+    from trajopt.library import PlanLibrary, solve_from_library
+    from trajopt.problem import Problem
+    from trajopt.solve import SOLVER_CACHE, solve
+
+    def summary(runs):
+        first = runs[0][0]
+        verdict = audit(first.trajectory) if first.trajectory is not None else None
+        return {"success": f"{sum(r.success for r, _, _ in runs)}/{len(runs)}",
+                "wall_s": statistics.median(w for _, w, _ in runs), "cpu_s": statistics.median(c for _, _, c in runs),
+                "iterations": statistics.median(r.iterations for r, _, _ in runs), "cost": first.cost,
+                "goal_error_m": first.goal_error_m, "audit_passed": verdict["passed"] if verdict else None,
+                "audit_failed_checks": verdict["failed_checks"] if verdict else None}
+
+    rows = []
+    for robot in robots:
+        with tempfile.TemporaryDirectory(prefix=f"library_{robot}_") as folder:
+            for contact in contacts or CONTACT_MODELS:
+                SOLVER_CACHE.clear()
+                cold = [_timed(lambda: solve(Problem.for_task(robot, contact=contact), max_wall_time=600))
+                        for _ in range(baseline_repeats)]
+                built = []
+                for i, goal in enumerate(LIBRARY_GOALS[robot]):
+                    r, wall, cpu = _timed(lambda: solve(Problem.for_task(robot, contact=contact, goal=goal),
+                                                        max_wall_time=600, shared_build=True))
+                    built.append({"goal": goal, "success": r.success, "wall_s": wall, "cpu_s": cpu,
+                                  "iterations": r.iterations})
+                    if r.success:
+                        r.trajectory.save(Path(folder) / f"{contact}_{i}.npz")
+                library = PlanLibrary(folder)
+                warm = [_timed(lambda: solve_from_library(Problem.for_task(robot, contact=contact), library,
+                                                          max_wall_time=600)) for _ in range(repeats)]
+                start = warm[0][0].trajectory.meta.get("warm_start_from") if warm[0][0].trajectory else None
+                row = {"robot": robot, "contact": contact, "repeats": repeats, "cold": summary(cold),
+                       "library": {**summary(warm), "started_from": start,
+                                   "build_reused": all(r.trajectory.meta.get("build_reused") for r, _, _ in warm
+                                                       if r.trajectory is not None)},
+                       "library_tasks": built}
+                row["cpu_ratio_library_over_cold"] = row["library"]["cpu_s"] / row["cold"]["cpu_s"]
+                rows.append(row)
+                print(json.dumps(row), flush=True)
+    return rows
+
+
+def bench_library_random(n: int, robots, tol: float = 0.02) -> list[dict]:
+    """The seeded random tasks (``random_tasks``, soft) in library mode, in one process: a
+    library of ``LIBRARY_GRIDS`` tasks solved from nothing first (timed apart), then each task
+    from its nearest library plan (the library does not grow, so the order does not matter)."""
+    import tempfile
+
+    from trajopt.library import PlanLibrary, solve_from_library
+    from trajopt.problem import Problem
+    from trajopt.solve import SOLVER_CACHE
+
+    rows = []
+    for robot in robots:
+        SOLVER_CACHE.clear()
+        with tempfile.TemporaryDirectory(prefix=f"library_{robot}_") as folder:
+            goals, heights = LIBRARY_GRIDS[robot]
+            grid = []
+            for i, (goal, height) in enumerate(itertools.product(goals, heights)):
+                r, wall, cpu = _timed(lambda: solve_from_library(
+                    Problem.for_task(robot, goal=goal, initial_height=height), None, max_wall_time=300))
+                grid.append({"goal": goal, "initial_height": height, "success": r.success, "cpu_s": cpu})
+                if r.success:
+                    r.trajectory.save(Path(folder) / f"grid_{i}.npz")
+            library = PlanLibrary(folder)
+            outcomes, cpus = [], []
+            for i, kw in enumerate(random_tasks(robot, n)):
+                r, wall, cpu = _timed(lambda: solve_from_library(Problem.for_task(robot, **kw), library,
+                                                                 max_wall_time=300))
+                ok = bool(r.success and r.goal_error_m <= tol)
+                outcomes.append(ok)
+                cpus.append(cpu)
+                print(f"  {robot} task {i:2d} {kw}: {'ok' if ok else 'FAIL'} {r.status} {r.iterations} it, "
+                      f"{wall:.2f}s wall, {cpu:.2f}s CPU", flush=True)
+        row = {"robot": robot, "contact": "soft", "scheme": "hermite_simpson", "tasks": n, "mode": "library",
+               "success_rate": sum(outcomes) / n, "median_cpu_s": statistics.median(cpus), "max_cpu_s": max(cpus),
+               "library_plans": sum(g["success"] for g in grid), "library_build_cpu_s": sum(g["cpu_s"] for g in grid)}
+        rows.append(row)
+        print(_fmt(row), flush=True)
+    return rows
+
+
 def _fmt(row: dict) -> str:
     return "  ".join(f"{k}={v:.4g}" if isinstance(v, float) else f"{k}={v}" for k, v in row.items())
 
@@ -303,7 +415,8 @@ def main(argv=None) -> int:
     from trajopt.schemes import SCHEMES
 
     parser = argparse.ArgumentParser(prog="python -m benchmarks.bench_planner")
-    parser.add_argument("what", choices=["schemes", "contacts", "random", "scaling", "mx", "baseline", "tasks", "all"])
+    parser.add_argument("what", choices=["schemes", "contacts", "random", "scaling", "mx", "baseline", "tasks",
+                                         "library", "library-random", "all"])
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--tasks", type=int, default=20)
     parser.add_argument("--workers", type=int, default=None, help="random tasks: CPUs of the local Ray")
@@ -326,6 +439,10 @@ def main(argv=None) -> int:
         out["mx_vs_sx"] = bench_mx_vs_sx(max(1, min(args.repeats, 3)))
     if args.what in ("baseline", "all"):
         out["baseline"] = bench_baseline(args.repeats, args.robots, args.contacts)
+    if args.what in ("library", "all"):
+        out["library"] = bench_library(args.repeats, args.robots, args.contacts)
+    if args.what in ("library-random", "all"):
+        out["library_random"] = bench_library_random(args.tasks, args.robots)
     if args.what in ("tasks", "all"):
         out["tasks"] = bench_tasks(max(1, min(args.repeats, 3)), args.schemes, args.contacts or ("soft",), args.robots)
     if args.what in ("scaling", "all"):
@@ -336,7 +453,6 @@ def main(argv=None) -> int:
 def finish(out: dict, json_path: str | None) -> int:
     """Notes the load at the end, writes ``out`` to ``json_path`` (atomically, if given) and
     prints it as one JSON line (the last line of stdout, which ``python -m benchmarks`` keeps)."""
-    from pathlib import Path
 
     from assets.outputs import write_text
 

@@ -69,7 +69,7 @@ def _args(tr, w0=None) -> dict:
     """One IPOPT call on the transcription's NLP with a free end (the first stage of solve)."""
     lbx, ubx = tr.free_end_bounds()
     return dict(x0=tr.initial_guess(None) if w0 is None else w0, lbx=lbx, ubx=ubx, lbg=tr.lbg, ubg=tr.ubg,
-                p=np.concatenate([[0.0], tr.contact_parameters_default()]))
+                p=tr.parameter_values(0.0))
 
 
 def bench_build(robots, repeats: int) -> list[dict]:

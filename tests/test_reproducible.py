@@ -63,7 +63,7 @@ def test_a_warm_solver_given_the_cold_solvers_derivatives_takes_the_same_steps()
     lbx_free, ubx_free = tr.free_end_bounds()
     opts = _solver_options("ipopt", False, 3000)
     cold = ca.nlpsol("cold", "ipopt", tr.nlp, opts)
-    p = np.concatenate([[0.0], tr.contact_parameters_default()])
+    p = tr.parameter_values(0.0)
     first = cold(x0=tr.initial_guess(None), p=p, lbx=lbx_free, ubx=ubx_free, lbg=tr.lbg, ubg=tr.ubg)
     assert cold.stats()["success"]
     restart = dict(x0=first["x"], lam_x0=first["lam_x"], lam_g0=first["lam_g"], p=p,

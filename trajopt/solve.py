@@ -10,8 +10,10 @@ warm-started from the previous one, primal and dual), ending at ``eps_final``.
 """
 from __future__ import annotations
 
+import collections
 import contextlib
 import dataclasses
+import hashlib
 import signal
 import threading
 import time
@@ -166,13 +168,56 @@ def _derivatives_of(nlp_solver) -> dict:
             "hess_lag": nlp_solver.get_function("nlp_hess_l")}
 
 
+class SolverCache:
+    """The IPOPT solvers built in this process, by the NLP they solve and their options.
+
+    CasADi's ``nlpsol`` generates the NLP's gradient, Jacobian and Lagrangian Hessian when it
+    is built: 1.4 / 2.5 / 9.5 s for the planar hop, the biped and the 3D hop (HS soft, default
+    N, measured 2026-12-18 on an AMD EPYC core; the transcription itself takes 0.3-0.5 s). A
+    batch of tasks of one structure, their goal an NLP parameter
+    (``Transcription(goal_parameter=True)``), pays that once. The key is a hash of the
+    serialised (x, p) ↦ (f, g) function, so two NLPs share a solver only if their expression
+    graphs are the same, whatever made them so. Least recently used entries are dropped beyond
+    ``capacity`` (a 3D hop's three solvers hold some hundred MB)."""
+
+    def __init__(self, capacity: int = 3):
+        self.capacity = capacity
+        self._entries: collections.OrderedDict[str, dict] = collections.OrderedDict()
+        self.hits = self.misses = 0
+
+    @staticmethod
+    def key(nlp: dict, plugin: str, opts: dict) -> str:
+        graph = ca.Function("nlp_key", [nlp["x"], nlp["p"]], [nlp["f"], nlp["g"]]).serialize()
+        return hashlib.sha256((graph + plugin + repr(sorted(opts.items()))).encode()).hexdigest()
+
+    def solvers(self, key: str) -> dict:
+        """The dict of named solvers for ``key`` (empty on first use: fill it)."""
+        if key in self._entries:
+            self.hits += 1
+            self._entries.move_to_end(key)
+        else:
+            self.misses += 1
+            self._entries[key] = {}
+            while len(self._entries) > self.capacity:
+                self._entries.popitem(last=False)
+        return self._entries[key]
+
+    def clear(self) -> None:
+        self._entries.clear()
+        self.hits = self.misses = 0
+
+
+#: the process's solver cache, used by ``solve(shared_build=True)``
+SOLVER_CACHE = SolverCache()
+
+
 def solve(problem: Problem, scheme: str = "hermite_simpson", solver: str = "ipopt",
           warm_start: Trajectory | None = None, verbose: bool = False,
           complementarity: str = "relaxed", eps_final: float = 1e-6, max_iter: int = 3000,
           max_wall_time: float | None = None, symbolic: str = "SX",
           contact_ties: str = "stance", midpoint_rate: bool = False,
           stiffness_schedule=None, soft_start: bool = True, eps_schedule=None,
-          max_penetration: float | None = None) -> SolveResult:
+          max_penetration: float | None = None, shared_build: bool = False) -> SolveResult:
     """Transcribe ``problem`` with ``scheme`` and solve it.
 
     Args:
@@ -197,6 +242,11 @@ def solve(problem: Problem, scheme: str = "hermite_simpson", solver: str = "ipop
         soft_start: hard contacts without ``warm_start`` — first solve the same problem with the
             soft contact model and start the ε homotopy from that plan; its
             iterations and time count in the result (stage ``contact: soft``).
+        shared_build: transcribe with the goal as an NLP parameter and take the IPOPT solvers
+            from ``SOLVER_CACHE``, building them on first use: a batch of tasks that differ in
+            goal and start (``trajopt.library``, ``bench_planner library``) builds once. The
+            plan of one task differs from the default build's in rounding only, which can be
+            enough to reach another local optimum (Transcription's ``goal_parameter``).
 
     A problem with ``end_at_rest`` and no ``warm_start`` is solved by a rest continuation: the
     stages above with the last node's accelerations free (stages ``end: free``), then one more
@@ -226,7 +276,8 @@ def solve(problem: Problem, scheme: str = "hermite_simpson", solver: str = "ipop
     if soft_start and warm_start is None and problem.contact.hard and problem.robot.nc:
         soft = dataclasses.replace(problem, contact=get_contact_model("soft", problem.robot), end_at_rest=False)
         pre = solve(soft, scheme=scheme, solver=solver, verbose=verbose, max_iter=max_iter,
-                    max_wall_time=max_wall_time, symbolic=symbolic, midpoint_rate=midpoint_rate)
+                    max_wall_time=max_wall_time, symbolic=symbolic, midpoint_rate=midpoint_rate,
+                    shared_build=shared_build)
         if verbose:
             print(f"  soft start: {pre.status} after {pre.iterations} iterations", flush=True)
         if pre.converged and pre.trajectory is not None:
@@ -236,12 +287,20 @@ def solve(problem: Problem, scheme: str = "hermite_simpson", solver: str = "ipop
         tr = Transcription(problem, sch, complementarity=complementarity, symbolic=symbolic,
                            contact_ties=contact_ties, midpoint_rate=midpoint_rate,
                            contact_parameters=bool(stiffness_schedule) and problem.contact.name == "soft",
-                           max_penetration=max_penetration)
+                           max_penetration=max_penetration, goal_parameter=shared_build)
         opts = _solver_options(solver, verbose, max_iter, max_wall_time)
         if symbolic == "MX":
             opts["expand"] = False
         plugin = {"ipopt": "ipopt", "sqp": "sqpmethod"}[solver]
-        nlp_solver = ca.nlpsol("nlp", plugin, tr.nlp, opts)
+        built = SOLVER_CACHE.solvers(SolverCache.key(tr.nlp, plugin, opts)) if shared_build else {}
+
+        def build(name, options):  # one nlpsol per name, from the cache if shared_build
+            if name not in built:
+                built[name] = ca.nlpsol(name, plugin, tr.nlp, options)
+            return built[name]
+
+        reused = "nlp" in built
+        nlp_solver = build("nlp", opts)
 
         w0 = tr.initial_guess(warm_start)
         needs_homotopy = tr.n_products > 0 and complementarity == "relaxed"
@@ -260,7 +319,7 @@ def solve(problem: Problem, scheme: str = "hermite_simpson", solver: str = "ipop
         warm_solver = None
         shared = _derivatives_of(nlp_solver) if solver == "ipopt" else {}
         if solver == "ipopt" and len(schedule) > 1:  # later stages restart IPOPT from the previous primal-dual point
-            warm_solver = ca.nlpsol("nlp_warm", plugin, tr.nlp, {**opts, **WARM_START_OPTIONS, **shared})
+            warm_solver = build("nlp_warm", {**opts, **WARM_START_OPTIONS, **shared})
         build_s = time.perf_counter() - t_build
         lam_x = lam_g = None
         stages, iterations, t0, cpu0 = [], 0, time.perf_counter(), time.process_time()
@@ -269,7 +328,7 @@ def solve(problem: Problem, scheme: str = "hermite_simpson", solver: str = "ipop
         staged_depth = bool(depth_rows.any()) and n_free > 1
         # the bounded first stage, tried with an iteration cap (the planar hop and the biped
         # converge in 215-265 iterations; the 3D hopper's infeasible try ran 2623 before IPOPT said so)
-        probe_solver = (ca.nlpsol("nlp_depth", plugin, tr.nlp, {**opts, **shared, "ipopt.max_iter": min(max_iter, DEPTH_PROBE_ITER)})
+        probe_solver = (build("nlp_depth", {**opts, **shared, "ipopt.max_iter": min(max_iter, DEPTH_PROBE_ITER)})
                         if staged_depth and solver == "ipopt" else nlp_solver)
         for stage, (eps, pc) in enumerate(schedule):
             if interrupted:  # a Ctrl-C while the solvers were built
@@ -285,7 +344,7 @@ def solve(problem: Problem, scheme: str = "hermite_simpson", solver: str = "ipop
                 lbg = tr.lbg if factor == 1.0 else np.where(depth_rows, -np.inf if np.isinf(factor) else tr.lbg * factor, tr.lbg)
                 free_end = rest_stage and stage < n_free
                 args = dict(x0=w0, lbx=lbx_free if free_end else tr.lbx, ubx=ubx_free if free_end else tr.ubx,
-                            lbg=lbg, ubg=tr.ubg, p=np.concatenate([[eps], pc]))
+                            lbg=lbg, ubg=tr.ubg, p=tr.parameter_values(eps, pc))
                 current = probe_solver if stage == 0 and not np.isinf(factor) else nlp_solver
                 if stage > 0 and warm_solver is not None:
                     args.update(lam_x0=lam_x, lam_g0=lam_g)
@@ -344,7 +403,7 @@ def solve(problem: Problem, scheme: str = "hermite_simpson", solver: str = "ipop
     meta.update({
         "contact": problem.contact.name, "scheme": sch.name, "solver": solver, "status": status,
         "success": success, "converged": converged, "failure": failure, "iterations": iterations, "solve_time_s": solve_s, "solve_cpu_s": solve_cpu_s,
-        "build_time_s": build_s,
+        "build_time_s": build_s, "build_reused": reused,
         "cost": float(sol["f"]), "nodes": problem.nodes, "duration": float(arrays["t"][-1]),
         "variable_dt": problem.variable_dt, "complementarity": complementarity if tr.n_products else None,
         "eps_final": schedule[-1][0] if tr.n_products else None,

@@ -74,7 +74,8 @@ class Transcription:
     """The NLP for ``problem`` transcribed by ``scheme``.
 
     Attributes:
-        nlp: dict with ``x`` (decision vector y), ``f`` (cost), ``g`` (constraints), ``p`` (ε).
+        nlp: dict with ``x`` (decision vector y), ``f`` (cost), ``g`` (constraints), ``p``
+            (ε, contact parameters, x_goal: :meth:`parameter_values`).
         lbx, ubx, lbg, ubg: bounds, numpy arrays.
         nodes, mids: per node / per interval midpoint, the ``_Block`` of indices.
     """
@@ -82,7 +83,7 @@ class Transcription:
     def __init__(self, problem: Problem, scheme: Scheme, complementarity: str = "relaxed",
                  penalty_weight: float = 1e3, symbolic: str = "SX", contact_ties: str = "stance",
                  midpoint_rate: bool = False, contact_parameters: bool = False,
-                 max_penetration: float | None = None):
+                 max_penetration: float | None = None, goal_parameter: bool = False):
         if complementarity not in COMPLEMENTARITY_MODES:
             raise ValueError(f"unknown complementarity mode {complementarity!r}; allowed: {', '.join(COMPLEMENTARITY_MODES)}")
         self.problem, self.scheme = problem, scheme
@@ -126,6 +127,14 @@ class Transcription:
         # initial guess use pc_value, the values of the stage that produced the solution
         self.pc = self.sym.sym("pc", self._point.size1_in(5))
         self.pc_value = self.contact_parameters_default()
+        # goal_parameter: the goal state of the cost as an NLP parameter. Every task of one
+        # structure (robot, scheme, nodes, weights, ...) then has the same NLP, whose IPOPT
+        # solver (the derivative generation, most of a build) trajopt.solve builds once per
+        # process. Off by default: with the goal's numbers in the graph CasADi sums the cost in
+        # another order, and that rounding moves the planar hop's soft plan to another local
+        # optimum (measured: cost 5.728 against 5.711, 255 against 249 iterations)
+        self.goal_parameter = goal_parameter
+        self.x_goal = self.sym.sym("x_goal", self.nx if goal_parameter else 0)
         self._build()
 
     # ------------------------------------------------------------------ building blocks
@@ -159,6 +168,14 @@ class Transcription:
         lbx, ubx = self.lbx.copy(), self.ubx.copy()
         lbx[self.nodes[-1].a], ubx[self.nodes[-1].a] = -np.inf, np.inf
         return lbx, ubx
+
+    def parameter_values(self, eps: float, pc: np.ndarray | None = None) -> np.ndarray:
+        """The NLP's parameter vector p = (ε, contact parameters[, x_goal]): ε in scaled units
+        (m, m/s), ``pc`` as :meth:`contact_parameters_default` (default: those), the problem's
+        goal state if ``goal_parameter``."""
+        pc = self.contact_parameters_default() if pc is None else np.asarray(pc, dtype=float)
+        goal = self.problem.x_goal if self.goal_parameter else np.zeros(0)
+        return np.concatenate([[float(eps)], pc, goal])
 
     def contact_parameters_default(self) -> np.ndarray:
         """(n_pc,) the contact model's NLP parameters as the MJCF sets them (soft: f0, κ)."""
@@ -280,7 +297,7 @@ class Transcription:
                 else:
                     self._con(prod - w[b.s], -np.inf, 0.0, "complementarity")
 
-        Qd, xg = ca.DM(p.Q), ca.DM(p.x_goal)
+        Qd, xg = ca.DM(p.Q), self.x_goal if self.goal_parameter else ca.DM(p.x_goal)
         Rd = ca.DM(p.R)
 
         def running(b):
@@ -332,7 +349,7 @@ class Transcription:
                       + [w[i] for i in self.node_tie_slacks])
             cost += self.penalty_weight * ca.sum1(ca.vertcat(*slacks))
         self.cost = cost
-        self.nlp = {"x": self.w, "f": cost, "g": ca.vertcat(*self._g), "p": ca.vertcat(self.eps, self.pc)}
+        self.nlp = {"x": self.w, "f": cost, "g": ca.vertcat(*self._g), "p": ca.vertcat(self.eps, self.pc, self.x_goal)}
         self.lbx, self.ubx = np.concatenate(self._lbw), np.concatenate(self._ubw)
         self.lbg, self.ubg = np.concatenate(self._lbg), np.concatenate(self._ubg)
         self.g_kind = np.array(self._g_kind)

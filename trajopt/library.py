@@ -1,0 +1,110 @@
+"""A plan library: solved plans as warm starts for new tasks (a motion library).
+
+A new task of a robot starts IPOPT from the library's plan of the same robot, task and contact
+model whose goal and start height are nearest, instead of from the shaped guess of
+``Problem.guess_state``. The plans are ordinary plan files (``trajopt solve --out DIR/...``) in
+one directory; nothing in them is special to the library.
+
+With a warm start from a hard-contact plan the ε homotopy starts at ``LIBRARY_EPS_SCHEDULE``
+(the plan already satisfies complementarity to ~1e-6: starting again at ε = 1e-2 first undoes
+that). Measured on the planar hop, hard_noslip, goal 1.0 m from the plan of goal 0.9 m (HS,
+2026-12-18): the default schedule 297 iterations (211 of them at ε = 1e-2), straight to 1e-6
+232, 1e-4 → 1e-6 141 (cost 5.508), against 526 from nothing (cost 5.569).
+
+Together with ``solve(shared_build=True)`` (the IPOPT solvers of a structure built once per
+process) this is the planner's batch mode: ``benchmarks.bench_planner library`` measures it.
+"""
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+import numpy as np
+
+from trajopt.problem import Problem
+from trajopt.trajectory import Trajectory, TrajectoryError
+
+#: the ε stages before ``eps_final`` when the warm start is a hard-contact plan
+LIBRARY_EPS_SCHEDULE = (1e-4,)
+
+
+@dataclasses.dataclass(frozen=True)
+class LibraryPlan:
+    """One plan file of a library: its path and the task it solved."""
+
+    path: Path
+    robot: str
+    task: str
+    contact: str
+    scheme: str
+    goal: tuple
+    initial_height: float
+
+    def distance(self, goal, initial_height: float) -> float:
+        """Euclidean distance (m) between the tasks: goal of the base and start height."""
+        d = np.asarray(self.goal, float) - np.asarray(goal, float)
+        return float(np.sqrt(np.sum(d * d) + (self.initial_height - float(initial_height)) ** 2))
+
+
+class PlanLibrary:
+    """The successful plans (``meta.success``) in ``directory`` (``*.npz``, not recursive).
+
+    Files that are not plans (or fail ``Trajectory.load``'s checks, e.g. an MJCF changed since
+    they were planned) are left out and listed in ``skipped`` with the reason."""
+
+    def __init__(self, directory: str | Path):
+        self.directory = Path(directory)
+        if not self.directory.is_dir():
+            raise ValueError(f"plan library {str(self.directory)!r} is not a directory")
+        self.plans: list[LibraryPlan] = []
+        self.skipped: dict[str, str] = {}
+        for path in sorted(self.directory.glob("*.npz")):
+            try:
+                meta = Trajectory.load(path).meta
+            except TrajectoryError as exc:
+                self.skipped[path.name] = str(exc)
+                continue
+            if not meta.get("success") or meta.get("scheme") == "recorded":
+                self.skipped[path.name] = "not a successful plan"
+                continue
+            self.plans.append(LibraryPlan(path, meta["robot"], str(meta.get("task")), str(meta.get("contact")),
+                                          meta["scheme"], tuple(meta.get("goal") or ()),
+                                          float(meta.get("initial_height") or 0.0)))
+
+    def nearest(self, problem: Problem, scheme: str) -> LibraryPlan | None:
+        """The plan of ``problem``'s robot, task and contact model (any scheme; the same
+        ``scheme`` first) whose task is nearest; for a hard contact model without such a plan,
+        the nearest soft plan of the task. None if the library has neither."""
+        meta = problem.meta
+        goal, height = meta.get("goal"), meta.get("initial_height", 0.0)
+        if goal is None:
+            return None
+
+        def best(contact):
+            same = [p for p in self.plans if (p.robot, p.task, p.contact) == (meta.get("robot"), meta.get("task"), contact)
+                    and len(p.goal) == len(goal)]
+            return min(same, key=lambda p: (p.distance(goal, height), p.scheme != scheme, p.path.name), default=None)
+
+        found = best(problem.contact.name)
+        if found is None and problem.contact.hard:
+            found = best("soft")
+        return found
+
+
+def solve_from_library(problem: Problem, library: PlanLibrary | None, scheme: str = "hermite_simpson",
+                       shared_build: bool = True, **solve_kwargs):
+    """``trajopt.solve.solve`` warm-started from the library's nearest plan (from nothing if
+    it has none), with ``LIBRARY_EPS_SCHEDULE`` after a hard-contact plan; the result's plan
+    meta names the plan it started from (``warm_start_from``)."""
+    from trajopt.solve import solve
+
+    entry = library.nearest(problem, scheme) if library is not None else None
+    warm = Trajectory.load(entry.path) if entry is not None else None
+    if entry is not None and entry.contact != "soft" and problem.contact.hard:
+        solve_kwargs.setdefault("eps_schedule", LIBRARY_EPS_SCHEDULE)
+    result = solve(problem, scheme=scheme, warm_start=warm, shared_build=shared_build, **solve_kwargs)
+    if result.trajectory is not None:
+        result.trajectory.meta["warm_start_from"] = (None if entry is None else
+                                                     {"file": entry.path.name, "goal": list(entry.goal),
+                                                      "initial_height": entry.initial_height, "contact": entry.contact})
+    return result
