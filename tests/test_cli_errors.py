@@ -67,6 +67,8 @@ CASES = {
     "foreign warm start": (SOLVE + ["--warm-start", "foreign.npz"], "not a trajectory file"),
     "stale warm start": (SOLVE + ["--warm-start", "stale.npz"], "different MJCF"),
     "warm start of another robot": (SOLVE + ["--warm-start", "biped.npz"], "is for robot 'biped'"),
+    "library not a folder": (SOLVE + ["--library", "a_file"], "--library: plan library 'a_file' is not a directory"),
+    "library and warm start": (SOLVE + ["--library", ".", "--warm-start", "biped.npz"], "give one of them"),
     "fatrop on an implicit transcription": (SOLVE + ["--solver", "fatrop"], "does not apply"),
     "no command": ([], "a command is required"),
     "unknown command": (["fly"], "invalid choice"),

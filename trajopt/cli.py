@@ -6,7 +6,8 @@
         [--workers N] [--address auto|ray://HOST:PORT]
     python -m trajopt solve --robot planar_hopper [--task hop_forward] [--contact soft]
         [--scheme hermite_simpson] [--solver ipopt] [--nodes N] [--goal-x X] [--goal-y Y]
-        [--duration T] [--initial-height H] [--variable-dt] [--warm-start PLAN] [--stiffen] [--max-penetration D] [--free-end]
+        [--duration T] [--initial-height H] [--variable-dt] [--warm-start PLAN | --library DIR] [--stiffen]
+        [--max-penetration D] [--free-end]
         [--out plans/plan.npz] [--plot F.png] [--json]
 
 ``solve`` audits the plan it found (``trajopt.audit``: the interpolant between the nodes, finely
@@ -67,6 +68,9 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--variable-dt", action="store_true", help="interval lengths as decision variables")
     s.add_argument("--complementarity", default="relaxed", choices=["relaxed", "penalty"])
     s.add_argument("--warm-start", default=None, help="a plan (.npz) to start from")
+    s.add_argument("--library", default=None, metavar="DIR",
+                   help="a folder of plans: start from the one of the same robot, task and contact model (else its "
+                        "soft plan) whose goal and start height are nearest (trajopt.library)")
     s.add_argument("--stiffen", action="store_true",
                    help="soft contact: stiffness continuation to f0 = 5 N, kappa = 3.16e5 N/m (trajopt.solve.STIFFNESS_SCHEDULE)")
     s.add_argument("--max-penetration", type=number_in(0.0, 0.1, " m"), default=None, metavar="D",
@@ -139,7 +143,15 @@ def cmd_solve(args) -> int:
     goal = _goal_from_args(args, task)
     out = output_file("--out", ".npz")(args.out or Path("plans") / f"{args.robot}_{args.contact}_{args.scheme}.npz")
     plot = output_file("--plot", ".png")(args.plot) if args.plot else None
-    warm = None
+    warm = library = None
+    if args.warm_start and args.library:
+        raise UsageError("--warm-start and --library both choose the start; give one of them")
+    if args.library:
+        from trajopt.library import PlanLibrary
+        try:
+            library = PlanLibrary(args.library)
+        except ValueError as exc:
+            raise UsageError(f"--library: {exc}") from None
     if args.warm_start:
         warm = Trajectory.load(args.warm_start)
         if warm.meta.get("robot") != args.robot:
@@ -152,10 +164,18 @@ def cmd_solve(args) -> int:
     if verbose:
         print(f"solving {args.robot}/{task.name}: contact={args.contact} scheme={args.scheme} "
               f"solver={args.solver} N={nodes} T={problem.duration:g}s goal={problem.meta['goal']}", flush=True)
-    result = solve(problem, scheme=args.scheme, solver=args.solver, warm_start=warm, verbose=verbose,
-                   complementarity=args.complementarity, max_iter=args.max_iter,
-                   stiffness_schedule=STIFFNESS_SCHEDULE if args.stiffen else None,
+    options = dict(scheme=args.scheme, solver=args.solver, verbose=verbose, complementarity=args.complementarity,
+                   max_iter=args.max_iter, stiffness_schedule=STIFFNESS_SCHEDULE if args.stiffen else None,
                    max_penetration=args.max_penetration)
+    if library is not None:
+        from trajopt.library import solve_from_library
+        result = solve_from_library(problem, library, shared_build=False, **options)
+        start = result.trajectory.meta.get("warm_start_from") if result.trajectory is not None else None
+        if verbose:
+            print(f"  started from {start['file'] if start else 'nothing (no plan of this task in the library)'}",
+                  flush=True)
+    else:
+        result = solve(problem, warm_start=warm, **options)
     written = None
     audit_result = None
     if result.trajectory is not None and result.converged:
@@ -175,6 +195,8 @@ def cmd_solve(args) -> int:
                "iterations": result.iterations, "solve_time_s": round(result.solve_time_s, 4),
                "cost": result.cost, "goal_error_m": result.goal_error_m, "max_defect": result.max_defect,
                "max_complementarity": result.max_complementarity, "plan": written,
+               "warm_start_from": (result.trajectory.meta.get("warm_start_from")
+                                   if result.trajectory is not None else None),
                "audit_passed": None if audit_result is None else audit_result["passed"], "audit": audit_result,
                "environment": environment()}
     if args.json:
