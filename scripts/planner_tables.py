@@ -2,6 +2,8 @@
 
     python scripts/planner_tables.py baseline BENCH.json [BENCH.json ...] --measured "..." [--out docs/results/planner_baseline.json]
     python scripts/planner_tables.py ideas IDEAS.json --measured "..." [--out docs/results/planner_ideas.json]
+    python scripts/planner_tables.py library BENCH.json [...] --measured "..."          # planner_library.json
+    python scripts/planner_tables.py library-random BENCH.json --measured "..."         # random_tasks_library.json
 
 ``baseline`` takes ``python -m benchmarks.bench_planner baseline --json`` files (e.g. one per
 robot group, run side by side) and writes one row per robot × contact model: now against the
@@ -125,9 +127,60 @@ def ideas(bench: dict, measured: str, env: dict) -> dict:
     }
 
 
+def library(benches: list[dict], measured: str, env: dict) -> dict:
+    rows = [r for b in benches for r in b["library"]]
+    rows.sort(key=lambda r: (ROBOT_ORDER.index(r["robot"]), list(TARGETS_S).index((r["robot"], r["contact"]))))
+    out, met = [], 0
+    for r in rows:
+        cold, lib = r["cold"], r["library"]
+        target = TARGETS_S[(r["robot"], r["contact"])]
+        met += lib["wall_s"] <= target
+        start = lib.get("started_from") or {}
+        out.append([r["robot"], r["contact"], f"{target:g}", f"{cold['cpu_s']:.1f} / {cold['wall_s']:.1f}",
+                    f"{cold['iterations']:.0f}", f"{cold['cost']:.2f}", _verdict(cold),
+                    f"**{lib['cpu_s']:.1f} / {lib['wall_s']:.1f}**", f"{lib['iterations']:.0f}", f"{lib['cost']:.2f}",
+                    _verdict(lib), f"{start.get('contact', '-')} plan, goal {start.get('goal', '-')}",
+                    f"{r['cpu_ratio_library_over_cold']:.2f}"])
+    loads = [x for b in benches for x in _loads(b)]
+    return {
+        "title": (f"Library mode against from-nothing, Hermite-Simpson at the task's N, same run "
+                  f"({met} of {len(rows)} within issue 16's target in library mode)"),
+        "source": table_source("python -m benchmarks.bench_planner library --repeats 3 --json F (per robot group, "
+                               "side by side)", measured, env, _load_note(loads)),
+        "notes": ("From nothing: trajopt.solve's default (build included, a hard solve's soft start included), one "
+                  "run. Library: the same default task from the nearest plan of a library of two tasks around it "
+                  "(bench_planner.LIBRARY_GOALS, the default goal left out, solved first from nothing), with the "
+                  "solvers already built in the process (solve(shared_build=True)); median of 3; time of the whole "
+                  "call (transcription, cache look-up, loading the plan, the solve). Audit: trajopt.audit on the "
+                  "first plan."),
+        "columns": ["robot", "contact", "target [s]", "from nothing CPU / wall [s]", "iterations", "cost", "audit",
+                    "library CPU / wall [s]", "iterations", "cost", "audit", "started from", "CPU library / nothing"],
+        "rows": out,
+    }
+
+
+def library_random(benches: list[dict], measured: str, env: dict) -> dict:
+    rows = [r for b in benches for r in b["library_random"]]
+    rows.sort(key=lambda r: ROBOT_ORDER.index(r["robot"]))
+    out = [[r["robot"], str(r["tasks"]), f"**{round(r['success_rate'] * r['tasks'])}/{r['tasks']}**",
+            f"{r['median_cpu_s']:.1f}", f"{r['max_cpu_s']:.1f}",
+            f"{r['library_plans']} plans, {r['library_build_cpu_s']:.0f} s CPU"] for r in rows]
+    loads = [x for b in benches for x in _loads(b)]
+    return {
+        "title": "Random task sets in library mode, soft contact + Hermite-Simpson",
+        "source": table_source("python -m benchmarks.bench_planner library-random --tasks 20 --json F", measured, env,
+                               _load_note(loads)),
+        "notes": ("The task sets of bench_planner random (seeded); each task from the nearest plan of a grid library "
+                  "(bench_planner.LIBRARY_GRIDS, solved first from nothing, its time apart), the solvers built once "
+                  "per process; success: converged within 2 cm of the goal; CPU of the whole call."),
+        "columns": ["robot", "tasks", "solved within 2 cm", "median CPU [s]", "slowest CPU [s]", "library"],
+        "rows": out,
+    }
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="python scripts/planner_tables.py")
-    parser.add_argument("what", choices=["baseline", "ideas"])
+    parser.add_argument("what", choices=["baseline", "ideas", "library", "library-random"])
     parser.add_argument("inputs", nargs="+")
     parser.add_argument("--measured", required=True, help="when and on which commit the benchmark ran")
     parser.add_argument("--out", default=None)
@@ -137,6 +190,10 @@ def main(argv=None) -> int:
     env = _environment(benches, args.commit)
     if args.what == "baseline":
         table, out = baseline(benches, args.measured, env), args.out or "docs/results/planner_baseline.json"
+    elif args.what == "library":
+        table, out = library(benches, args.measured, env), args.out or "docs/results/planner_library.json"
+    elif args.what == "library-random":
+        table, out = library_random(benches, args.measured, env), args.out or "docs/results/random_tasks_library.json"
     else:
         table, out = ideas(benches[0], args.measured, env), args.out or "docs/results/planner_ideas.json"
     write_text(Path(out), json.dumps(table, indent=2, ensure_ascii=False) + "\n")

@@ -7,9 +7,13 @@ one directory; nothing in them is special to the library.
 
 With a warm start from a hard-contact plan the ε homotopy starts at ``LIBRARY_EPS_SCHEDULE``
 (the plan already satisfies complementarity to ~1e-6: starting again at ε = 1e-2 first undoes
-that). Measured on the planar hop, hard_noslip, goal 1.0 m from the plan of goal 0.9 m (HS,
-2026-12-18): the default schedule 297 iterations (211 of them at ε = 1e-2), straight to 1e-6
-232, 1e-4 → 1e-6 141 (cost 5.508), against 526 from nothing (cost 5.569).
+part of that). Measured on the planar hop, goal 1.0 m from the hard plan of goal 0.8 m (HS,
+2026-12-18, iterations; from nothing: noslip 526, Coulomb 813): ε from 1e-2 (the default) 409 /
+461, from 1e-3 274 / 412, from 1e-4 554 / 413; through a soft solve from the library's soft plan
+and then the default homotopy 436 / 606. From the plan of goal 0.9 m (noslip): 297 / 141 from 1e-2
+/ 1e-4. The hard plans of the library mode miss the audit's flight-momentum bar (0.019 m/s
+against 0.01), as the library's own plan of goal 0.8 from nothing does (0.020): the scheme's
+error at this N (docs/results), not the warm start's.
 
 Together with ``solve(shared_build=True)`` (the IPOPT solvers of a structure built once per
 process) this is the planner's batch mode: ``benchmarks.bench_planner library`` measures it.
@@ -25,7 +29,7 @@ from trajopt.problem import Problem
 from trajopt.trajectory import Trajectory, TrajectoryError
 
 #: the ε stages before ``eps_final`` when the warm start is a hard-contact plan
-LIBRARY_EPS_SCHEDULE = (1e-4,)
+LIBRARY_EPS_SCHEDULE = (1e-3, 1e-4)
 
 
 @dataclasses.dataclass(frozen=True)
