@@ -306,12 +306,14 @@ def bench_library(repeats: int, robots, contacts=None, baseline_repeats: int = 1
 def bench_library_random(n: int, robots, tol: float = 0.02) -> list[dict]:
     """The seeded random tasks (``random_tasks``, soft) in library mode, in one process: a
     library of ``LIBRARY_GRIDS`` tasks solved from nothing first (timed apart), then each task
-    from its nearest library plan (the library does not grow, so the order does not matter)."""
+    from its nearest library plan (the library does not grow, so the order does not matter),
+    and, as the baseline of the same run, each task from nothing as ``trajopt solve`` does
+    (its own build, no cache): success, CPU and the plan's cost against the library's."""
     import tempfile
 
     from trajopt.library import PlanLibrary, solve_from_library
     from trajopt.problem import Problem
-    from trajopt.solve import SOLVER_CACHE
+    from trajopt.solve import SOLVER_CACHE, solve
 
     rows = []
     for robot in robots:
@@ -326,17 +328,27 @@ def bench_library_random(n: int, robots, tol: float = 0.02) -> list[dict]:
                 if r.success:
                     r.trajectory.save(Path(folder) / f"grid_{i}.npz")
             library = PlanLibrary(folder)
-            outcomes, cpus = [], []
+            outcomes, cpus, cold_ok, cold_cpus, cost_ratios = [], [], [], [], []
             for i, kw in enumerate(random_tasks(robot, n)):
                 r, wall, cpu = _timed(lambda: solve_from_library(Problem.for_task(robot, **kw), library,
                                                                  max_wall_time=300))
+                c, _, c_cpu = _timed(lambda: solve(Problem.for_task(robot, **kw), max_wall_time=300))
                 ok = bool(r.success and r.goal_error_m <= tol)
                 outcomes.append(ok)
                 cpus.append(cpu)
-                print(f"  {robot} task {i:2d} {kw}: {'ok' if ok else 'FAIL'} {r.status} {r.iterations} it, "
-                      f"{wall:.2f}s wall, {cpu:.2f}s CPU", flush=True)
+                cold_ok.append(bool(c.success and c.goal_error_m <= tol))
+                cold_cpus.append(c_cpu)
+                if ok and cold_ok[-1]:
+                    cost_ratios.append(r.cost / c.cost)
+                print(f"  {robot} task {i:2d} {kw}: library {'ok' if ok else 'FAIL'} {r.iterations} it "
+                      f"{cpu:.2f}s CPU cost {r.cost:.3f}; from nothing {'ok' if cold_ok[-1] else 'FAIL'} "
+                      f"{c.iterations} it {c_cpu:.2f}s CPU cost {c.cost:.3f}", flush=True)
         row = {"robot": robot, "contact": "soft", "scheme": "hermite_simpson", "tasks": n, "mode": "library",
                "success_rate": sum(outcomes) / n, "median_cpu_s": statistics.median(cpus), "max_cpu_s": max(cpus),
+               "cold_success_rate": sum(cold_ok) / n, "cold_median_cpu_s": statistics.median(cold_cpus),
+               "cold_max_cpu_s": max(cold_cpus),
+               "median_cost_ratio": statistics.median(cost_ratios) if cost_ratios else float("nan"),
+               "max_cost_ratio": max(cost_ratios) if cost_ratios else float("nan"),
                "library_plans": sum(g["success"] for g in grid), "library_build_cpu_s": sum(g["cpu_s"] for g in grid)}
         rows.append(row)
         print(_fmt(row), flush=True)

@@ -163,7 +163,9 @@ def library_random(benches: list[dict], measured: str, env: dict) -> dict:
     rows = [r for b in benches for r in b["library_random"]]
     rows.sort(key=lambda r: ROBOT_ORDER.index(r["robot"]))
     out = [[r["robot"], str(r["tasks"]), f"**{round(r['success_rate'] * r['tasks'])}/{r['tasks']}**",
-            f"{r['median_cpu_s']:.1f}", f"{r['max_cpu_s']:.1f}",
+            f"**{r['median_cpu_s']:.1f}**", f"{r['max_cpu_s']:.1f}",
+            f"{round(r['cold_success_rate'] * r['tasks'])}/{r['tasks']}", f"{r['cold_median_cpu_s']:.1f}",
+            f"{r['cold_max_cpu_s']:.1f}", f"{r['median_cost_ratio']:.3f} ({r['max_cost_ratio']:.2f})",
             f"{r['library_plans']} plans, {r['library_build_cpu_s']:.0f} s CPU"] for r in rows]
     loads = [x for b in benches for x in _loads(b)]
     return {
@@ -172,8 +174,12 @@ def library_random(benches: list[dict], measured: str, env: dict) -> dict:
                                _load_note(loads)),
         "notes": ("The task sets of bench_planner random (seeded); each task from the nearest plan of a grid library "
                   "(bench_planner.LIBRARY_GRIDS, solved first from nothing, its time apart), the solvers built once "
-                  "per process; success: converged within 2 cm of the goal; CPU of the whole call."),
-        "columns": ["robot", "tasks", "solved within 2 cm", "median CPU [s]", "slowest CPU [s]", "library"],
+                  "per process, and the same task from nothing (trajopt.solve's default, its own build) in the "
+                  "same run; success: converged within 2 cm of the goal; CPU of the whole call; cost ratio: the "
+                  "library plan's cost over the plan from nothing, median (largest) over the tasks both solved."),
+        "columns": ["robot", "tasks", "library: solved", "median CPU [s]", "slowest CPU [s]",
+                    "from nothing: solved", "median CPU [s]", "slowest CPU [s]", "cost library / nothing",
+                    "library"],
         "rows": out,
     }
 
