@@ -53,9 +53,14 @@ def _environment(benches: list[dict], commit: str | None) -> dict:
     return env
 
 
+def _cells(benches: list[dict], key: str) -> list[dict]:
+    """The rows under ``key`` of every benchmark file, by robot, then contact model."""
+    rows = [r for b in benches for r in b[key]]
+    return sorted(rows, key=lambda r: (ROBOT_ORDER.index(r["robot"]), list(TARGETS_S).index((r["robot"], r["contact"]))))
+
+
 def baseline(benches: list[dict], measured: str, env: dict) -> dict:
-    rows = [r for b in benches for r in b["baseline"]]
-    rows.sort(key=lambda r: (ROBOT_ORDER.index(r["robot"]), list(TARGETS_S).index((r["robot"], r["contact"]))))
+    rows = _cells(benches, "baseline")
     out, met = [], 0
     for r in rows:
         new, old = r["new"], r["old"]
@@ -128,13 +133,11 @@ def ideas(bench: dict, measured: str, env: dict) -> dict:
 
 
 def library(benches: list[dict], measured: str, env: dict) -> dict:
-    rows = [r for b in benches for r in b["library"]]
-    rows.sort(key=lambda r: (ROBOT_ORDER.index(r["robot"]), list(TARGETS_S).index((r["robot"], r["contact"]))))
-    out, met = [], 0
+    rows = _cells(benches, "library")
+    out = []
     for r in rows:
         cold, lib = r["cold"], r["library"]
         target = TARGETS_S[(r["robot"], r["contact"])]
-        met += lib["wall_s"] <= target
         start = lib.get("started_from") or {}
         out.append([r["robot"], r["contact"], f"{target:g}", f"{cold['cpu_s']:.1f} / {cold['wall_s']:.1f}",
                     f"{cold['iterations']:.0f}", f"{cold['cost']:.2f}", _verdict(cold),
@@ -144,7 +147,8 @@ def library(benches: list[dict], measured: str, env: dict) -> dict:
     loads = [x for b in benches for x in _loads(b)]
     return {
         "title": (f"Library mode against from-nothing, Hermite-Simpson at the task's N, same run "
-                  f"({met} of {len(rows)} within issue 16's target in library mode)"),
+                  f"({sum(r['library']['wall_s'] <= TARGETS_S[(r['robot'], r['contact'])] for r in rows)} of "
+                  f"{len(rows)} within issue 16's target in library mode)"),
         "source": table_source("python -m benchmarks.bench_planner library --repeats 3 --json F (per robot group, "
                                "side by side)", measured, env, _load_note(loads)),
         "notes": ("From nothing: trajopt.solve's default (build included, a hard solve's soft start included), one "
