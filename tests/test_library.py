@@ -79,9 +79,25 @@ def test_a_library_start_reaches_the_goal_in_fewer_iterations(batch):
     cold, warm = batch["cold"], batch["warm"]
     assert cold.success and warm.success and warm.goal_error_m < 0.01
     assert warm.trajectory.meta["warm_start_from"]["file"] == "hop_0.9.npz"
-    assert warm.iterations < 0.6 * cold.iterations, (warm.iterations, cold.iterations)
+    # a primal-dual restart from the neighbour's own NLP point: a few dozen iterations, not hundreds
+    assert warm.trajectory.meta["warm_duals"] is True
+    assert warm.iterations < 0.25 * cold.iterations, (warm.iterations, cold.iterations)
     assert warm.cost < 1.05 * cold.cost  # a plan as good (not a worse local optimum)
     assert "foreign.npz" in batch["library"].skipped
+
+
+def test_a_plan_file_keeps_its_nlp_solution(batch, tmp_path):
+    """The NLP's primal-dual point survives the file, and its parts go together."""
+    from trajopt.plan_meta import TrajectoryError
+    from trajopt.trajectory import Trajectory
+
+    plan = batch["source"].trajectory
+    assert plan.nlp_x.shape == plan.nlp_lam_x.shape and plan.nlp_lam_g.ndim == 1
+    back = Trajectory.load(plan.save(tmp_path / "p.npz"))
+    for key in ("nlp_x", "nlp_lam_x", "nlp_lam_g"):
+        np.testing.assert_array_equal(getattr(back, key), getattr(plan, key))
+    with pytest.raises(TrajectoryError, match="go together"):
+        dataclasses.replace(plan, nlp_lam_g=None)
 
 
 def test_nearest_plan_matches_robot_task_and_contact(batch, tmp_path):

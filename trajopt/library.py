@@ -5,9 +5,17 @@ model whose goal and start height are nearest, instead of from the shaped guess 
 ``Problem.guess_state``. The plans are ordinary plan files (``trajopt solve --out DIR/...``) in
 one directory; nothing in them is special to the library.
 
-With a warm start from a hard-contact plan the ε homotopy starts at ``LIBRARY_EPS_SCHEDULE``
-(the plan already satisfies complementarity to ~1e-6: starting again at ε = 1e-2 first undoes
-part of that). Measured on the planar hop, goal 1.0 m from the hard plan of goal 0.8 m (HS,
+A plan file carries its NLP's primal-dual solution (``Trajectory.nlp_x``, ``nlp_lam_x``,
+``nlp_lam_g``). Where the new task's transcription has the same shape (same robot, contact
+model, scheme, N, ...), IPOPT restarts from that point with its multipliers
+(``solve(warm_duals=True)``), and a hard plan resumes at its last ε. Measured on the planar
+hop, goal 1.0 m from the plan of goal 0.8 m (HS, default N, 2026-12-18, iterations): soft 23
+primal-dual against 121 from the plan's states alone and 249 from nothing; hard_noslip 54
+against 274 and 526.
+
+From a hard-contact plan without its NLP solution the ε homotopy starts at
+``LIBRARY_EPS_SCHEDULE`` (the plan already satisfies complementarity to ~1e-6: starting again
+at ε = 1e-2 first undoes part of that). Measured on the planar hop, goal 1.0 m from the hard plan of goal 0.8 m (HS,
 2026-12-18, iterations; from nothing: noslip 526, Coulomb 813): ε from 1e-2 (the default) 409 /
 461, from 1e-3 274 / 412, from 1e-4 554 / 413; through a soft solve from the library's soft plan
 and then the default homotopy 436 / 606. From the plan of goal 0.9 m (noslip): 297 / 141 from 1e-2
@@ -28,7 +36,7 @@ import numpy as np
 from trajopt.problem import Problem
 from trajopt.trajectory import Trajectory, TrajectoryError
 
-#: the ε stages before ``eps_final`` when the warm start is a hard-contact plan
+#: the ε stages before ``eps_final`` when the warm start is a hard-contact plan without its NLP solution
 LIBRARY_EPS_SCHEDULE = (1e-3, 1e-4)
 
 
@@ -104,9 +112,10 @@ def solve_from_library(problem: Problem, library: PlanLibrary | None, scheme: st
 
     entry = library.nearest(problem, scheme) if library is not None else None
     warm = Trajectory.load(entry.path) if entry is not None else None
-    if entry is not None and entry.contact != "soft" and problem.contact.hard:
-        solve_kwargs.setdefault("eps_schedule", LIBRARY_EPS_SCHEDULE)
-    result = solve(problem, scheme=scheme, warm_start=warm, shared_build=shared_build, **solve_kwargs)
+    if warm is not None and warm.nlp_x is None and entry.contact != "soft" and problem.contact.hard:
+        solve_kwargs.setdefault("eps_schedule", LIBRARY_EPS_SCHEDULE)  # a plan without its NLP solution
+    result = solve(problem, scheme=scheme, warm_start=warm, shared_build=shared_build, warm_duals=True,
+                   **solve_kwargs)
     if result.trajectory is not None:
         result.trajectory.meta["warm_start_from"] = (None if entry is None else
                                                      {"file": entry.path.name, "goal": list(entry.goal),

@@ -217,7 +217,8 @@ def solve(problem: Problem, scheme: str = "hermite_simpson", solver: str = "ipop
           max_wall_time: float | None = None, symbolic: str = "SX",
           contact_ties: str = "stance", midpoint_rate: bool = False,
           stiffness_schedule=None, soft_start: bool = True, eps_schedule=None,
-          max_penetration: float | None = None, shared_build: bool = False) -> SolveResult:
+          max_penetration: float | None = None, shared_build: bool = False,
+          warm_duals: bool = False) -> SolveResult:
     """Transcribe ``problem`` with ``scheme`` and solve it.
 
     Args:
@@ -242,6 +243,12 @@ def solve(problem: Problem, scheme: str = "hermite_simpson", solver: str = "ipop
         soft_start: hard contacts without ``warm_start`` — first solve the same problem with the
             soft contact model and start the ε homotopy from that plan; its
             iterations and time count in the result (stage ``contact: soft``).
+        warm_duals: with a ``warm_start`` plan that carries the NLP solution of a transcription of
+            this one's shape (``Trajectory.nlp_x`` …: the same numbers of variables and
+            constraints), restart IPOPT from that primal-dual point (``WARM_START_OPTIONS``)
+            instead of the resampled plan alone (``trajopt.library``); a hard plan solved to
+            ``eps_final`` or below then resumes at ``eps_final`` (no homotopy, unless
+            ``eps_schedule`` is given).
         shared_build: transcribe with the goal as an NLP parameter and take the IPOPT solvers
             from ``SOLVER_CACHE``, building them on first use: a batch of tasks that differ in
             goal and start (``trajopt.library``, ``bench_planner library``) builds once. The
@@ -303,8 +310,16 @@ def solve(problem: Problem, scheme: str = "hermite_simpson", solver: str = "ipop
         nlp_solver = build("nlp", opts)
 
         w0 = tr.initial_guess(warm_start)
+        lam_x = lam_g = None
+        dual_start = bool(warm_duals and solver == "ipopt" and warm_start is not None and warm_start.nlp_x is not None
+                          and warm_start.nlp_x.shape == w0.shape and warm_start.nlp_lam_g.shape == tr.lbg.shape)
+        if dual_start:  # the warm plan's own NLP point (scaled y) and its multipliers
+            w0, lam_x, lam_g = warm_start.nlp_x, warm_start.nlp_lam_x, warm_start.nlp_lam_g
         needs_homotopy = tr.n_products > 0 and complementarity == "relaxed"
         before = EPS_SCHEDULE if eps_schedule is None else eps_schedule
+        source_eps = warm_start.meta.get("eps_final") if dual_start else None
+        if dual_start and eps_schedule is None and source_eps is not None and source_eps <= eps_final:
+            before = ()  # the warm point already satisfies the last ε: resume there
         eps_list = [e for e in before if e > eps_final] + [eps_final] if needs_homotopy else [0.0]
         pc0 = tr.contact_parameters_default()
         if pc0.size and stiffness_schedule:  # (ε, contact parameters) per stage
@@ -318,10 +333,9 @@ def solve(problem: Problem, scheme: str = "hermite_simpson", solver: str = "ipop
             schedule.append(schedule[-1])
         warm_solver = None
         shared = _derivatives_of(nlp_solver) if solver == "ipopt" else {}
-        if solver == "ipopt" and len(schedule) > 1:  # later stages restart IPOPT from the previous primal-dual point
+        if solver == "ipopt" and (len(schedule) > 1 or dual_start):  # later stages restart IPOPT from the previous primal-dual point
             warm_solver = build("nlp_warm", {**opts, **WARM_START_OPTIONS, **shared})
         build_s = time.perf_counter() - t_build
-        lam_x = lam_g = None
         stages, iterations, t0, cpu0 = [], 0, time.perf_counter(), time.process_time()
         sol, stats = None, {}
         depth_rows = tr.g_kind == "penetration"
@@ -346,7 +360,7 @@ def solve(problem: Problem, scheme: str = "hermite_simpson", solver: str = "ipop
                 args = dict(x0=w0, lbx=lbx_free if free_end else tr.lbx, ubx=ubx_free if free_end else tr.ubx,
                             lbg=lbg, ubg=tr.ubg, p=tr.parameter_values(eps, pc))
                 current = probe_solver if stage == 0 and not np.isinf(factor) else nlp_solver
-                if stage > 0 and warm_solver is not None:
+                if (stage > 0 or dual_start) and warm_solver is not None:
                     args.update(lam_x0=lam_x, lam_g0=lam_g)
                     current = warm_solver
                 sol = current(**args)
@@ -403,7 +417,7 @@ def solve(problem: Problem, scheme: str = "hermite_simpson", solver: str = "ipop
     meta.update({
         "contact": problem.contact.name, "scheme": sch.name, "solver": solver, "status": status,
         "success": success, "converged": converged, "failure": failure, "iterations": iterations, "solve_time_s": solve_s, "solve_cpu_s": solve_cpu_s,
-        "build_time_s": build_s, "build_reused": reused,
+        "build_time_s": build_s, "build_reused": reused, "warm_duals": dual_start,
         "cost": float(sol["f"]), "nodes": problem.nodes, "duration": float(arrays["t"][-1]),
         "variable_dt": problem.variable_dt, "complementarity": complementarity if tr.n_products else None,
         "eps_final": schedule[-1][0] if tr.n_products else None,
@@ -428,7 +442,8 @@ def solve(problem: Problem, scheme: str = "hermite_simpson", solver: str = "ipop
     try:
         traj = Trajectory(t=arrays["t"], q=arrays["q"], v=arrays["v"], a=arrays["a"], u=arrays["u"],
                           contact_force=arrays["forces"], qfrc_external=arrays["f_ext"], meta=meta,
-                          u_mid=arrays["u_mid"], contact_force_mid=arrays["forces_mid"])
+                          u_mid=arrays["u_mid"], contact_force_mid=arrays["forces_mid"],
+                          nlp_x=wv, nlp_lam_x=np.asarray(sol["lam_x"]).ravel(), nlp_lam_g=np.asarray(sol["lam_g"]).ravel())
     except TrajectoryError as exc:  # a diverged solver iterate (NaN/inf): no plan, and not a success
         traj, success = None, False
         failure = failure or f"the solver's iterate is not a valid plan: {exc}"

@@ -38,8 +38,12 @@ from assets.tasks import MAX_PLAN_DURATION_S, MAX_PLAN_NODES
 from trajopt.plan_meta import PlanMeta, TrajectoryError, check_meta
 
 ARRAY_KEYS = ("t", "q", "v", "a", "u", "contact_force", "qfrc_external")
-#: arrays a plan may carry or not (Hermite-Simpson's midpoint values)
-OPTIONAL_KEYS = ("u_mid", "contact_force_mid")
+#: arrays a plan may carry or not: Hermite-Simpson's midpoint values, and the NLP's own
+#: primal-dual solution (scaled decision vector y and the multipliers of its bounds and of the
+#: constraints, of the last solve stage), a warm start for a task of the same transcription
+#: (``trajopt.library``)
+OPTIONAL_KEYS = ("u_mid", "contact_force_mid", "nlp_x", "nlp_lam_x", "nlp_lam_g")
+NLP_KEYS = ("nlp_x", "nlp_lam_x", "nlp_lam_g")
 #: the scheme of a simulated (recorded) trajectory: linear interpolation between samples
 RECORDED = "recorded"
 
@@ -58,6 +62,9 @@ class Trajectory:
     meta: PlanMeta = field(default_factory=dict)
     u_mid: np.ndarray | None = None
     contact_force_mid: np.ndarray | None = None
+    nlp_x: np.ndarray | None = None
+    nlp_lam_x: np.ndarray | None = None
+    nlp_lam_g: np.ndarray | None = None
 
     def __post_init__(self):
         for key in ARRAY_KEYS:
@@ -98,6 +105,10 @@ class Trajectory:
             raise TrajectoryError(f"u_mid must have shape {(N - 1, nu)}, got {self.u_mid.shape}")
         if self.contact_force_mid is not None and self.contact_force_mid.shape != (N - 1, nc, 3):
             raise TrajectoryError(f"contact_force_mid must have shape {(N - 1, nc, 3)}, got {self.contact_force_mid.shape}")
+        nlp = [getattr(self, key) for key in NLP_KEYS]
+        if any(a is not None for a in nlp):
+            if any(a is None or a.ndim != 1 for a in nlp) or nlp[0].shape != nlp[1].shape:
+                raise TrajectoryError("nlp_x, nlp_lam_x and nlp_lam_g go together: 1-D arrays, nlp_lam_x as long as nlp_x")
         for key in (*ARRAY_KEYS, *OPTIONAL_KEYS):
             if getattr(self, key) is not None and not np.all(np.isfinite(getattr(self, key))):
                 raise TrajectoryError(f"{key} contains NaN or infinite values")
