@@ -106,7 +106,8 @@ class PlanLibrary:
 def solve_from_library(problem: Problem, library: PlanLibrary | None, scheme: str = "hermite_simpson",
                        shared_build: bool = True, **solve_kwargs):
     """``trajopt.solve.solve`` warm-started from the library's nearest plan (from nothing if
-    it has none), with ``LIBRARY_EPS_SCHEDULE`` after a hard-contact plan; the result's plan
+    it has none): from its primal-dual NLP point where the shapes match (``warm_duals``), else
+    from its states, with ``LIBRARY_EPS_SCHEDULE`` after a hard-contact plan; the result's plan
     meta names the plan it started from (``warm_start_from``)."""
     from trajopt.solve import solve
 
