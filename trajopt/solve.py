@@ -244,8 +244,8 @@ def solve(problem: Problem, scheme: str = "hermite_simpson", solver: str = "ipop
             soft contact model and start the ε homotopy from that plan; its
             iterations and time count in the result (stage ``contact: soft``).
         warm_duals: with a ``warm_start`` plan that carries the NLP solution of a transcription of
-            this one's shape (``Trajectory.nlp_x`` …: the same numbers of variables and
-            constraints), restart IPOPT from that primal-dual point (``WARM_START_OPTIONS``)
+            this one's shape (``Trajectory.nlp_x`` …: the same scheme and contact model, the same
+            numbers of variables and constraints), restart IPOPT from that primal-dual point (``WARM_START_OPTIONS``)
             instead of the resampled plan alone (``trajopt.library``); a hard plan solved to
             ``eps_final`` or below then resumes at ``eps_final`` (no homotopy, unless
             ``eps_schedule`` is given).
@@ -312,6 +312,7 @@ def solve(problem: Problem, scheme: str = "hermite_simpson", solver: str = "ipop
         w0 = tr.initial_guess(warm_start)
         lam_x = lam_g = None
         dual_start = bool(warm_duals and solver == "ipopt" and warm_start is not None and warm_start.nlp_x is not None
+                          and (warm_start.meta.get("scheme"), warm_start.meta.get("contact")) == (sch.name, problem.contact.name)
                           and warm_start.nlp_x.shape == w0.shape and warm_start.nlp_lam_g.shape == tr.lbg.shape)
         if dual_start:  # the warm plan's own NLP point (scaled y) and its multipliers
             w0, lam_x, lam_g = warm_start.nlp_x, warm_start.nlp_lam_x, warm_start.nlp_lam_g
