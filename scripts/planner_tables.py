@@ -132,6 +132,11 @@ def ideas(bench: dict, measured: str, env: dict) -> dict:
     }
 
 
+def _seconds(x: float) -> str:
+    """Two decimals below 10 s (a 1-s target needs them), one above."""
+    return f"{x:.2f}" if x < 10 else f"{x:.1f}"
+
+
 def library(benches: list[dict], measured: str, env: dict) -> dict:
     rows = _cells(benches, "library")
     out = []
@@ -141,7 +146,7 @@ def library(benches: list[dict], measured: str, env: dict) -> dict:
         start = lib.get("started_from") or {}
         out.append([r["robot"], r["contact"], f"{target:g}", f"{cold['cpu_s']:.1f} / {cold['wall_s']:.1f}",
                     f"{cold['iterations']:.0f}", f"{cold['cost']:.2f}", _verdict(cold),
-                    f"**{lib['cpu_s']:.1f} / {lib['wall_s']:.1f}**", f"{lib['iterations']:.0f}", f"{lib['cost']:.2f}",
+                    f"**{_seconds(lib['cpu_s'])} / {_seconds(lib['wall_s'])}**", f"{lib['iterations']:.0f}", f"{lib['cost']:.2f}",
                     _verdict(lib), f"{start.get('contact', '-')} plan, goal {start.get('goal', '-')}",
                     f"{r['cpu_ratio_library_over_cold']:.2f}"])
     loads = [x for b in benches for x in _loads(b)]
