@@ -212,10 +212,9 @@ def bench_baseline(repeats: int, robots, contacts=None) -> list[dict]:
             runs = {"new": [], "old": []}
             for _ in range(repeats):
                 for which, settings in (("new", {}), ("old", OLD_SETTINGS)):
-                    t0, c0 = time.perf_counter(), time.process_time()
-                    r = solve(Problem.for_task(robot, contact=contact), scheme="hermite_simpson",
-                              max_wall_time=600, **settings)
-                    runs[which].append((r, time.perf_counter() - t0, time.process_time() - c0))
+                    runs[which].append(_timed(lambda: solve(Problem.for_task(robot, contact=contact),
+                                                            scheme="hermite_simpson", max_wall_time=600,
+                                                            **settings)))
             row = {"robot": robot, "contact": contact, "repeats": repeats}
             for which, rs in runs.items():
                 traj = rs[0][0].trajectory
