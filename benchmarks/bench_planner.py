@@ -291,7 +291,8 @@ def bench_library(repeats: int, robots, contacts=None, baseline_repeats: int = 1
                 warm = [_timed(lambda: solve_from_library(Problem.for_task(robot, contact=contact), library,
                                                           max_wall_time=600)) for _ in range(repeats)]
                 start = warm[0][0].trajectory.meta.get("warm_start_from") if warm[0][0].trajectory else None
-                row = {"robot": robot, "contact": contact, "repeats": repeats, "cold": summary(cold),
+                row = {"robot": robot, "contact": contact, "repeats": repeats, "baseline_repeats": baseline_repeats,
+                       "cold": summary(cold),
                        "library": {**summary(warm), "started_from": start,
                                    "build_reused": all(r.trajectory.meta.get("build_reused") for r, _, _ in warm
                                                        if r.trajectory is not None)},
@@ -429,6 +430,8 @@ def main(argv=None) -> int:
     parser.add_argument("what", choices=["schemes", "contacts", "random", "scaling", "mx", "baseline", "tasks",
                                          "library", "library-random", "all"])
     parser.add_argument("--repeats", type=int, default=5)
+    parser.add_argument("--baseline-repeats", type=int, default=1,
+                        help="library: runs of each default task from nothing (a hard 3D cell takes minutes)")
     parser.add_argument("--tasks", type=int, default=20)
     parser.add_argument("--workers", type=int, default=None, help="random tasks: CPUs of the local Ray")
     parser.add_argument("--address", default=None, help="random tasks: join a Ray cluster")
@@ -451,7 +454,7 @@ def main(argv=None) -> int:
     if args.what in ("baseline", "all"):
         out["baseline"] = bench_baseline(args.repeats, args.robots, args.contacts)
     if args.what in ("library", "all"):
-        out["library"] = bench_library(args.repeats, args.robots, args.contacts)
+        out["library"] = bench_library(args.repeats, args.robots, args.contacts, args.baseline_repeats)
     if args.what in ("library-random", "all"):
         out["library_random"] = bench_library_random(args.tasks, args.robots)
     if args.what in ("tasks", "all"):

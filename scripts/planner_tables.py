@@ -137,6 +137,12 @@ def _seconds(x: float) -> str:
     return f"{x:.2f}" if x < 10 else f"{x:.1f}"
 
 
+def _repeats(rows: list[dict], key: str) -> str:
+    """The rows' repeat counts, e.g. ``5`` or ``1-5`` (rows of older runs have no ``baseline_repeats``: 1)."""
+    counts = sorted({int(r.get(key, 1)) for r in rows})
+    return str(counts[0]) if len(counts) == 1 else f"{counts[0]}-{counts[-1]}"
+
+
 def library(benches: list[dict], measured: str, env: dict) -> dict:
     rows = _cells(benches, "library")
     out = []
@@ -154,12 +160,15 @@ def library(benches: list[dict], measured: str, env: dict) -> dict:
         "title": (f"Library mode against from-nothing, Hermite-Simpson at the task's N, same run "
                   f"({sum(r['library']['wall_s'] <= TARGETS_S[(r['robot'], r['contact'])] for r in rows)} of "
                   f"{len(rows)} within issue 16's target in library mode)"),
-        "source": table_source("python -m benchmarks.bench_planner library --repeats 3 --json F (per robot group, "
+        "source": table_source(f"python -m benchmarks.bench_planner library --repeats {_repeats(rows, 'repeats')} "
+                               f"--baseline-repeats {_repeats(rows, 'baseline_repeats')} --json F (per robot group, "
                                "side by side)", measured, env, _load_note(loads)),
-        "notes": ("From nothing: trajopt.solve's default (build included, a hard solve's soft start included), one "
-                  "run. Library: the same default task from the nearest plan of a library of two tasks around it "
+        "notes": ("From nothing: trajopt.solve's default (build included, a hard solve's soft start included), median "
+                  f"of {_repeats(rows, 'baseline_repeats')} runs. Library: the same default task from the nearest plan of "
+                  "a library of two tasks around it "
                   "(bench_planner.LIBRARY_GOALS, the default goal left out, solved first from nothing), with the "
-                  "solvers already built in the process (solve(shared_build=True)); median of 3; time of the whole "
+                  f"solvers already built in the process (solve(shared_build=True)); median of {_repeats(rows, 'repeats')}; "
+                  "time of the whole "
                   "call (transcription, cache look-up, loading the plan, the solve). Audit: trajopt.audit on the "
                   "first plan."),
         "columns": ["robot", "contact", "target [s]", "from nothing CPU / wall [s]", "iterations", "cost", "audit",

@@ -53,13 +53,14 @@ def batch(tmp_path_factory):
     source.trajectory.save(folder / "hop_0.9.npz")
     np.savez(folder / "foreign.npz", x=np.zeros(3))  # not a plan: skipped
     cold = solve(Problem.for_task("planar_hopper", goal=[1.0]), shared_build=True)
-    hits_after_cold = SOLVER_CACHE.hits
+    hits_after_cold, misses_after_cold = SOLVER_CACHE.hits, SOLVER_CACHE.misses
     library = PlanLibrary(folder)
     warm = solve_from_library(Problem.for_task("planar_hopper", goal=[1.0]), library)
     SOLVER_CACHE.clear()
     rebuilt = solve(Problem.for_task("planar_hopper", goal=[1.0]), shared_build=True)
     return {"folder": folder, "source": source, "cold": cold, "warm": warm, "rebuilt": rebuilt,
-            "hits_after_cold": hits_after_cold, "library": library}
+            "hits_after_cold": hits_after_cold,
+            "misses_after_cold": misses_after_cold, "library": library}
 
 
 def test_one_build_serves_every_goal_and_leaves_the_plan_as_it_was(batch):
@@ -71,8 +72,8 @@ def test_one_build_serves_every_goal_and_leaves_the_plan_as_it_was(batch):
     assert cold.iterations == rebuilt.iterations
     for name in ("q", "v", "u", "contact_force"):
         np.testing.assert_array_equal(getattr(cold.trajectory, name), getattr(rebuilt.trajectory, name))
-    # and the cached build is much cheaper than the first (derivative generation skipped)
-    assert cold.trajectory.meta["build_time_s"] < 0.6 * batch["source"].trajectory.meta["build_time_s"]
+    # two goals, one structure: one entry built (the second solve generated no derivatives)
+    assert batch["misses_after_cold"] == 1
 
 
 def test_a_library_start_reaches_the_goal_in_fewer_iterations(batch):
