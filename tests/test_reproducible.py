@@ -23,6 +23,24 @@ def test_the_planner_runs_casadis_blas_on_one_thread():
     assert pin_blas_threads(1) == 1
 
 
+def test_the_pin_reaches_the_blas_that_mumps_calls():
+    """CasADi's wheel ships its OpenBLAS as three files, each mapped as its own library.
+    IPOPT loaded first (as ``assets.provenance.ipopt_version`` does in every benchmark before
+    its first solve), the pin must still reach the copy MUMPS calls: one copy in the process,
+    on one thread, though the environment asks for two."""
+    code = ("import ctypes, json, os; from assets.provenance import ipopt_version; ipopt_version(); "
+            "from trajopt.blas import mapped_casadi_openblas; from trajopt.problem import Problem; "
+            "from trajopt.solve import solve; solve(Problem.for_task('planar_hopper', nodes=10), max_iter=1); "
+            "print(json.dumps({p: ctypes.CDLL(p, mode=os.RTLD_NOLOAD).openblas_get_num_threads() "
+            "for p in mapped_casadi_openblas()}))")
+    env = {k: v for k, v in os.environ.items() if k not in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS")}
+    env["OPENBLAS_NUM_THREADS"] = "2"
+    out = subprocess.run([sys.executable, "-c", code], env=env, check=True, capture_output=True, text=True,
+                         cwd=os.path.dirname(os.path.dirname(__file__)))
+    threads = json.loads(out.stdout.strip().splitlines()[-1])
+    assert len(threads) == 1 and list(threads.values()) == [1], threads
+
+
 @pytest.mark.slow
 def test_3d_plan_is_the_same_with_or_without_a_threaded_environment(tmp_path):
     """Ray workers run with OMP_NUM_THREADS=1, a shell without: before trajopt.blas the 3D
