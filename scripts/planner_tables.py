@@ -4,6 +4,7 @@
     python scripts/planner_tables.py ideas IDEAS.json --measured "..." [--out docs/results/planner_ideas.json]
     python scripts/planner_tables.py library BENCH.json [...] --measured "..."          # planner_library.json
     python scripts/planner_tables.py library-random BENCH.json --measured "..."         # random_tasks_library.json
+    python scripts/planner_tables.py library-starts STARTS.json --measured "..."        # planner_library_starts.json
 
 ``baseline`` takes ``python -m benchmarks.bench_planner baseline --json`` files (e.g. one per
 robot group, run side by side) and writes one row per robot × contact model: now against the
@@ -202,9 +203,35 @@ def library_random(benches: list[dict], measured: str, env: dict) -> dict:
     }
 
 
+def library_starts(bench: dict, measured: str, env: dict) -> dict:
+    """``python -m benchmarks.library_starts --json``: one row per cell and way of starting."""
+    out = []
+    for r in bench["starts"]:
+        ok = r["success"].split("/")[0] == r["success"].split("/")[1]
+        stages = " + ".join(str(i) for i in r["stage_iterations"])
+        out.append([r["robot"], r["contact"], r["way"], r["success"],
+                    f"{_seconds(r['wall_s'])} / {_seconds(r['cpu_s'])}", f"{r['iterations']:.0f} ({stages})",
+                    f"{r['cost']:.2f}" if ok and r["cost"] is not None else f"- ({r['status']})",
+                    f"{1e3 * r['goal_error_m']:.1f}" if ok else "-",
+                    f"{r['wall_ratio']:.2f}" if "wall_ratio" in r else "1"])
+    return {
+        "title": "Ways to start a library solve, against the default primal-dual start in the same run (Hermite-Simpson, the task's N)",
+        "source": table_source(f"python -m benchmarks.library_starts --repeats {_repeats(bench['starts'], 'repeats')} "
+                               "--json F", measured, env, _load_note(_loads(bench))),
+        "notes": ("The default task of each cell from a library of the two tasks of bench_planner.LIBRARY_GOALS "
+                  "(solved from nothing in the same process, the solvers built once); wall / CPU of the whole call, "
+                  "median of the repeats; iterations: median, and the first run's per stage (the goal steps: one "
+                  "solve per step). Ways: see benchmarks/library_starts.py. Ratio: wall time over the primal-dual "
+                  "start's (< 1 is faster)."),
+        "columns": ["robot", "contact", "start", "solved", "wall / CPU [s]", "iterations (stages)", "cost",
+                    "goal error [mm]", "wall / primal-dual"],
+        "rows": out,
+    }
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="python scripts/planner_tables.py")
-    parser.add_argument("what", choices=["baseline", "ideas", "library", "library-random"])
+    parser.add_argument("what", choices=["baseline", "ideas", "library", "library-random", "library-starts"])
     parser.add_argument("inputs", nargs="+")
     parser.add_argument("--measured", required=True, help="when and on which commit the benchmark ran")
     parser.add_argument("--out", default=None)
@@ -218,6 +245,8 @@ def main(argv=None) -> int:
         table, out = library(benches, args.measured, env), args.out or "docs/results/planner_library.json"
     elif args.what == "library-random":
         table, out = library_random(benches, args.measured, env), args.out or "docs/results/random_tasks_library.json"
+    elif args.what == "library-starts":
+        table, out = library_starts(benches[0], args.measured, env), args.out or "docs/results/planner_library_starts.json"
     else:
         table, out = ideas(benches[0], args.measured, env), args.out or "docs/results/planner_ideas.json"
     write_text(Path(out), json.dumps(table, indent=2, ensure_ascii=False) + "\n")

@@ -1,0 +1,182 @@
+"""What each way of starting a library solve buys, against the default library start in the same run.
+
+    python -m benchmarks.library_starts [--cells planar_hopper:hard_coulomb ...] [--repeats 3] [--json F]
+
+The library mode (``trajopt.library.solve_from_library``) restarts IPOPT from the nearest
+plan's own primal-dual point. Per cell (robot:contact, Hermite-Simpson at the task's N) this
+solves ``bench_planner.LIBRARY_GOALS`` from nothing into a plan library (the solvers built
+once, ``solve(shared_build=True)``), then the default task from that library in each way below,
+``repeats`` times each, in one process:
+
+* ``primal-dual`` — the default: the neighbour's NLP point and multipliers, a hard plan at its
+  last ε (``warm_duals``).
+* ``states`` — the neighbour's states, controls and forces alone (no NLP arrays), a hard plan
+  through ``LIBRARY_EPS_SCHEDULE``.
+* ``ipopt <option>`` — the primal-dual start with one IPOPT warm-start option changed
+  (``OPTION_VARIANTS``; the warm solver is built again with it).
+* ``goal steps 2`` — a continuation in the goal: the midpoint goal from the neighbour, then the
+  task's goal from that plan, both primal-dual.
+* ``eps 1e-4 plans`` (hard contacts) — a second library whose plans stop at ε = 1e-4; the task
+  restarts at 1e-4 from the neighbour's point there, then goes on to the last ε (1e-6).
+* ``elastic mode`` (hard contacts) — the library and the task solved with
+  ``complementarity='penalty'`` (p ≤ s, ρ·Σs in the cost) instead of the ε homotopy.
+
+Times are wall / CPU of the whole call (transcription, cache look-up, loading the plan, the
+solve), the median of the repeats; iterations are the sum over the call's stages.
+"""
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import statistics
+import sys
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+#: IPOPT warm-start options measured against ``trajopt.solve.WARM_START_OPTIONS``
+OPTION_VARIANTS = {
+    "bound push 1e-6": {"ipopt.warm_start_bound_push": 1e-6, "ipopt.warm_start_mult_bound_push": 1e-6},
+    "mu_init 1e-4": {"ipopt.mu_init": 1e-4},
+    "mu_init 1e-6": {"ipopt.mu_init": 1e-6},
+    "mu_strategy adaptive": {"ipopt.mu_strategy": "adaptive"},
+}
+
+DEFAULT_CELLS = ("planar_hopper:hard_coulomb", "hopper3d:soft", "biped:hard_noslip")
+
+
+def _library(robot: str, contact: str, folder: Path, **kwargs):
+    """Solve LIBRARY_GOALS from nothing into ``folder``; the PlanLibrary and the solves' iterations."""
+    from benchmarks.bench_planner import LIBRARY_GOALS
+    from trajopt.library import PlanLibrary
+    from trajopt.problem import Problem
+    from trajopt.solve import solve
+
+    built = []
+    for i, goal in enumerate(LIBRARY_GOALS[robot]):
+        r = solve(Problem.for_task(robot, contact=contact, goal=goal), shared_build=True, max_wall_time=900, **kwargs)
+        built.append({"goal": goal, "success": r.success, "iterations": r.iterations})
+        if r.success:
+            r.trajectory.save(folder / f"{contact}_{i}.npz")
+    return PlanLibrary(folder), built
+
+
+def _summary(runs) -> dict:
+    first = runs[0][0]  # runs: (result, wall, cpu) triples of bench_planner._timed
+    return {"success": f"{sum(r.success for r, _, _ in runs)}/{len(runs)}",
+            "wall_s": statistics.median(w for _, w, _ in runs), "cpu_s": statistics.median(c for _, _, c in runs),
+            "iterations": statistics.median(r.iterations for r, _, _ in runs),
+            "stage_iterations": [s["iterations"] for s in first.stages],
+            "cost": first.cost if np.isfinite(first.cost) else None, "goal_error_m": first.goal_error_m,
+            "status": first.status}
+
+
+def bench_cell(robot: str, contact: str, repeats: int) -> list[dict]:
+    from benchmarks.bench_planner import _timed
+    from trajopt import solve as solve_module
+    from trajopt.library import LIBRARY_EPS_SCHEDULE, solve_from_library
+    from trajopt.problem import Problem
+    from trajopt.solve import SOLVER_CACHE, WARM_START_OPTIONS, solve
+    from trajopt.trajectory import Trajectory
+
+    hard = Problem.for_task(robot, contact=contact).contact.hard
+    task = lambda **kw: Problem.for_task(robot, contact=contact, **kw)  # noqa: E731
+    rows = []
+
+    def record(way, runs, baseline=None, **extra):
+        row = {"robot": robot, "contact": contact, "way": way, "repeats": len(runs), **_summary(runs), **extra}
+        if baseline is not None:
+            row["wall_ratio"] = row["wall_s"] / baseline["wall_s"]
+        rows.append(row)
+        print(json.dumps(row), flush=True)
+        return row
+
+    with tempfile.TemporaryDirectory(prefix=f"starts_{robot}_") as tmp:
+        SOLVER_CACHE.clear()
+        (Path(tmp) / "final").mkdir()
+        library, built = _library(robot, contact, Path(tmp) / "final")
+        entry = library.nearest(task(), "hermite_simpson")
+        solve_from_library(task(), library, max_wall_time=600)  # builds the warm solver: not timed
+        base = record("primal-dual", [_timed(lambda: solve_from_library(task(), library, max_wall_time=600))
+                                      for _ in range(repeats)], library_tasks=built)
+
+        def states_only():
+            plan = Trajectory.load(entry.path)
+            plan = dataclasses.replace(plan, nlp_x=None, nlp_lam_x=None, nlp_lam_g=None)
+            return solve(task(), warm_start=plan, shared_build=True, max_wall_time=600,
+                         **({"eps_schedule": LIBRARY_EPS_SCHEDULE} if hard else {}))
+        record("states", [_timed(states_only) for _ in range(repeats)], base)
+
+        saved = dict(WARM_START_OPTIONS)
+        try:
+            for name, extra in OPTION_VARIANTS.items():
+                WARM_START_OPTIONS.update(extra)
+                for solvers in SOLVER_CACHE._entries.values():
+                    solvers.pop("nlp_warm", None)  # built again with the option, then timed
+                solve_from_library(task(), library, max_wall_time=600)
+                record(f"ipopt {name}", [_timed(lambda: solve_from_library(task(), library, max_wall_time=600))
+                                         for _ in range(repeats)], base)
+                WARM_START_OPTIONS.clear()
+                WARM_START_OPTIONS.update(saved)
+        finally:
+            WARM_START_OPTIONS.clear()
+            WARM_START_OPTIONS.update(saved)
+            for solvers in SOLVER_CACHE._entries.values():
+                solvers.pop("nlp_warm", None)
+        assert solve_module.WARM_START_OPTIONS == saved
+
+        goal_from, goal_to = np.asarray(entry.goal, float), np.asarray(task().meta["goal"], float)
+
+        def goal_steps(steps=2):
+            plan = Trajectory.load(entry.path)
+            for k in range(1, steps + 1):
+                goal = (goal_from + (goal_to - goal_from) * k / steps).tolist()
+                result = solve(task(goal=goal), warm_start=plan, shared_build=True, warm_duals=True, max_wall_time=600)
+                if not result.success:
+                    break
+                plan = result.trajectory
+            return result
+        record("goal steps 2", [_timed(goal_steps) for _ in range(repeats)], base)
+
+        if hard:
+            (Path(tmp) / "eps").mkdir()
+            loose, built_loose = _library(robot, contact, Path(tmp) / "eps", eps_final=1e-4)
+            record("eps 1e-4 plans", [_timed(lambda: solve_from_library(task(), loose, max_wall_time=600,
+                                                                        eps_schedule=(1e-4,)))
+                                      for _ in range(repeats)], base, library_tasks=built_loose)
+            (Path(tmp) / "penalty").mkdir()
+            elastic, built_elastic = _library(robot, contact, Path(tmp) / "penalty", complementarity="penalty")
+            solve_from_library(task(), elastic, max_wall_time=600, complementarity="penalty")  # warm solver build
+            record("elastic mode", [_timed(lambda: solve_from_library(task(), elastic, max_wall_time=600,
+                                                                      complementarity="penalty"))
+                                    for _ in range(repeats)], base, library_tasks=built_elastic)
+    return rows
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m benchmarks.library_starts")
+    parser.add_argument("--cells", nargs="+", default=list(DEFAULT_CELLS), help="robot:contact pairs")
+    parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--json", default=None, help="also write the figures to this JSON file")
+    args = parser.parse_args(argv)
+    import assets
+    from benchmarks.bench_planner import finish, machine
+    from trajopt.contact import CONTACT_MODELS
+
+    cells = []
+    for cell in args.cells:
+        robot, _, contact = cell.partition(":")
+        if robot not in assets.ROBOTS or contact not in CONTACT_MODELS:
+            parser.error(f"cell {cell!r} is not robot:contact; robots: {', '.join(assets.ROBOTS)}; "
+                         f"contacts: {', '.join(CONTACT_MODELS)}")
+        cells.append((robot, contact))
+    if args.repeats < 1:
+        parser.error(f"--repeats must be at least 1, got {args.repeats}")
+    out = {"machine": machine(), "starts": [row for robot, contact in cells for row in bench_cell(robot, contact, args.repeats)]}
+    return finish(out, args.json)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
