@@ -1,6 +1,7 @@
 """What each way of starting a library solve buys, against the default library start in the same run.
 
-    python -m benchmarks.library_starts [--cells planar_hopper:hard_coulomb ...] [--repeats 3] [--json F]
+    python -m benchmarks.library_starts [--cells planar_hopper:hard_coulomb ...] [--ways states ipopt ...]
+                                        [--repeats 3] [--json F]
 
 The library mode (``trajopt.library.solve_from_library``) restarts IPOPT from the nearest
 plan's own primal-dual point. Per cell (robot:contact, Hermite-Simpson at the task's N) this
@@ -12,8 +13,9 @@ once, ``solve(shared_build=True)``), then the default task from that library in 
   last ε (``warm_duals``).
 * ``states`` — the neighbour's states, controls and forces alone (no NLP arrays), a hard plan
   through ``LIBRARY_EPS_SCHEDULE``.
-* ``ipopt <option>`` — the primal-dual start with one IPOPT warm-start option changed
-  (``OPTION_VARIANTS``; the warm solver is built again with it).
+* ``ipopt <option>`` — the primal-dual start with IPOPT options over
+  ``trajopt.solve.WARM_START_OPTIONS`` (``OPTION_VARIANTS``, ``solve(restart_options=...)``:
+  a restart solver of its own, built before it is timed).
 * ``goal steps 2`` — a continuation in the goal: the midpoint goal from the neighbour, then the
   task's goal from that plan, both primal-dual.
 * ``eps 1e-4 plans`` (hard contacts) — a second library whose plans stop at ε = 1e-4; the task
@@ -21,7 +23,9 @@ once, ``solve(shared_build=True)``), then the default task from that library in 
 * ``elastic mode`` (hard contacts) — the library and the task solved with
   ``complementarity='penalty'`` (p ≤ s, ρ·Σs in the cost) instead of the ε homotopy.
 
-Times are wall / CPU of the whole call (transcription, cache look-up, loading the plan, the
+``--ways`` picks the groups after the primal-dual start (default: all of ``WAYS``), ``--options``
+the IPOPT variants. Times are
+wall / CPU of the whole call (transcription, cache look-up, loading the plan, the
 solve), the median of the repeats; iterations are the sum over the call's stages.
 """
 from __future__ import annotations
@@ -42,7 +46,11 @@ OPTION_VARIANTS = {
     "mu_init 1e-4": {"ipopt.mu_init": 1e-4},
     "mu_init 1e-6": {"ipopt.mu_init": 1e-6},
     "mu_strategy adaptive": {"ipopt.mu_strategy": "adaptive"},
+    "mu_strategy adaptive, bound push 1e-6": {"ipopt.mu_strategy": "adaptive", "ipopt.warm_start_bound_push": 1e-6,
+                                              "ipopt.warm_start_mult_bound_push": 1e-6},
 }
+#: the groups of ways after the primal-dual start (``--ways``)
+WAYS = ("states", "ipopt", "goal-steps", "eps-plans", "elastic")
 
 DEFAULT_CELLS = ("planar_hopper:hard_coulomb", "hopper3d:soft", "biped:hard_noslip")
 
@@ -73,12 +81,11 @@ def _summary(runs) -> dict:
             "status": first.status}
 
 
-def bench_cell(robot: str, contact: str, repeats: int) -> list[dict]:
+def bench_cell(robot: str, contact: str, repeats: int, ways=WAYS, options=tuple(OPTION_VARIANTS)) -> list[dict]:
     from benchmarks.bench_planner import _timed
-    from trajopt import solve as solve_module
     from trajopt.library import LIBRARY_EPS_SCHEDULE, solve_from_library
     from trajopt.problem import Problem
-    from trajopt.solve import SOLVER_CACHE, WARM_START_OPTIONS, solve
+    from trajopt.solve import SOLVER_CACHE, solve
     from trajopt.trajectory import Trajectory
 
     hard = Problem.for_task(robot, contact=contact).contact.hard
@@ -107,45 +114,38 @@ def bench_cell(robot: str, contact: str, repeats: int) -> list[dict]:
             plan = dataclasses.replace(plan, nlp_x=None, nlp_lam_x=None, nlp_lam_g=None)
             return solve(task(), warm_start=plan, shared_build=True, max_wall_time=600,
                          **({"eps_schedule": LIBRARY_EPS_SCHEDULE} if hard else {}))
-        record("states", [_timed(states_only) for _ in range(repeats)], base)
+        if "states" in ways:
+            record("states", [_timed(states_only) for _ in range(repeats)], base)
 
-        saved = dict(WARM_START_OPTIONS)
-        try:
-            for name, extra in OPTION_VARIANTS.items():
-                WARM_START_OPTIONS.update(extra)
-                for solvers in SOLVER_CACHE._entries.values():
-                    solvers.pop("nlp_warm", None)  # built again with the option, then timed
-                solve_from_library(task(), library, max_wall_time=600)
-                record(f"ipopt {name}", [_timed(lambda: solve_from_library(task(), library, max_wall_time=600))
-                                         for _ in range(repeats)], base)
-                WARM_START_OPTIONS.clear()
-                WARM_START_OPTIONS.update(saved)
-        finally:
-            WARM_START_OPTIONS.clear()
-            WARM_START_OPTIONS.update(saved)
-            for solvers in SOLVER_CACHE._entries.values():
-                solvers.pop("nlp_warm", None)
-        assert solve_module.WARM_START_OPTIONS == saved
+        for name in (options if "ipopt" in ways else ()):  # a restart solver of its own per variant
+            extra = {"restart_options": OPTION_VARIANTS[name]}
+            solve_from_library(task(), library, max_wall_time=600, **extra)  # its build: not timed
+            record(f"ipopt {name}", [_timed(lambda: solve_from_library(task(), library, max_wall_time=600, **extra))
+                                     for _ in range(repeats)], base)
 
         goal_from, goal_to = np.asarray(entry.goal, float), np.asarray(task().meta["goal"], float)
 
         def goal_steps(steps=2):
-            plan = Trajectory.load(entry.path)
+            """The steps' results as one: the last step's plan, every step's stages and iterations."""
+            plan, stages = Trajectory.load(entry.path), []
             for k in range(1, steps + 1):
                 goal = (goal_from + (goal_to - goal_from) * k / steps).tolist()
                 result = solve(task(goal=goal), warm_start=plan, shared_build=True, warm_duals=True, max_wall_time=600)
+                stages += result.stages
                 if not result.success:
                     break
                 plan = result.trajectory
-            return result
-        record("goal steps 2", [_timed(goal_steps) for _ in range(repeats)], base)
+            return dataclasses.replace(result, stages=stages, iterations=sum(s["iterations"] for s in stages))
+        if "goal-steps" in ways:
+            record("goal steps 2", [_timed(goal_steps) for _ in range(repeats)], base)
 
-        if hard:
+        if hard and "eps-plans" in ways:
             (Path(tmp) / "eps").mkdir()
             loose, built_loose = _library(robot, contact, Path(tmp) / "eps", eps_final=1e-4)
             record("eps 1e-4 plans", [_timed(lambda: solve_from_library(task(), loose, max_wall_time=600,
                                                                         eps_schedule=(1e-4,)))
                                       for _ in range(repeats)], base, library_tasks=built_loose)
+        if hard and "elastic" in ways:
             (Path(tmp) / "penalty").mkdir()
             elastic, built_elastic = _library(robot, contact, Path(tmp) / "penalty", complementarity="penalty")
             solve_from_library(task(), elastic, max_wall_time=600, complementarity="penalty")  # warm solver build
@@ -158,6 +158,9 @@ def bench_cell(robot: str, contact: str, repeats: int) -> list[dict]:
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="python -m benchmarks.library_starts")
     parser.add_argument("--cells", nargs="+", default=list(DEFAULT_CELLS), help="robot:contact pairs")
+    parser.add_argument("--ways", nargs="+", default=list(WAYS), choices=WAYS, help="groups after the primal-dual start")
+    parser.add_argument("--options", nargs="+", default=list(OPTION_VARIANTS), choices=list(OPTION_VARIANTS),
+                        metavar="OPTION", help="ipopt group: which of OPTION_VARIANTS (default: all)")
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--json", default=None, help="also write the figures to this JSON file")
     args = parser.parse_args(argv)
@@ -174,7 +177,7 @@ def main(argv=None) -> int:
         cells.append((robot, contact))
     if args.repeats < 1:
         parser.error(f"--repeats must be at least 1, got {args.repeats}")
-    out = {"machine": machine(), "starts": [row for robot, contact in cells for row in bench_cell(robot, contact, args.repeats)]}
+    out = {"machine": machine(), "starts": [row for robot, contact in cells for row in bench_cell(robot, contact, args.repeats, args.ways, args.options)]}
     return finish(out, args.json)
 
 

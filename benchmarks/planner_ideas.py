@@ -2,6 +2,7 @@
 
     python -m benchmarks.planner_ideas build    [--robots R ...] [--repeats 3]
     python -m benchmarks.planner_ideas heap     [--robots R ...] [--repeats 3]
+    python -m benchmarks.planner_ideas blas     [--robots R ...] [--repeats 2]
     python -m benchmarks.planner_ideas codegen  [--opt-levels -O0 ...]          # planar hop
     python -m benchmarks.planner_ideas options  [--repeats 1]                   # planar hop
     python -m benchmarks.planner_ideas coarse   [--coarse-nodes 20 30]          # planar hop
@@ -16,6 +17,9 @@ names its baseline (the same figure without the idea) from the same run:
 * ``heap`` — one solve in a child process with glibc's default malloc thresholds against one
   with ``trajopt.heap.keep_heap_memory`` (process-wide, hence the children), alternating:
   solve wall time, user and system CPU, minor page faults.
+* ``blas`` — the solve in a child process with MUMPS's OpenBLAS on two threads against one
+  (``trajopt.blas``), alternating, alone and as two children at once: solve wall and CPU time,
+  iterations, whether the plans agree.
 * ``codegen`` — the NLP's functions generated as C (``generate_dependencies``) and compiled by
   gcc: the compile time, and the Hessian / Jacobian evaluation and the IPOPT solve against
   CasADi's SX virtual machine. (Not cached: the source is 17 MB for the planar hop.)
@@ -139,6 +143,54 @@ def bench_heap(robots, repeats: int) -> list[dict]:
     return rows
 
 
+_BLAS_CHILD = """
+import json, sys
+from assets.provenance import ipopt_version
+ipopt_version()  # IPOPT loaded before the first solve, as in every benchmark process
+import trajopt.blas as B
+import trajopt.solve as S
+from trajopt.problem import Problem
+threads = int(sys.argv[2])
+S.pin_blas_threads = lambda *_: B._casadi_openblas().openblas_set_num_threads(threads)
+r = S.solve(Problem.for_task(sys.argv[1]))
+print(json.dumps({"solve_s": r.solve_time_s, "cpu_s": r.solve_cpu_s, "iterations": r.iterations, "cost": r.cost,
+                  "threads": B._casadi_openblas().openblas_get_num_threads(), "copies": len(B.mapped_casadi_openblas())}))
+"""
+
+
+def bench_blas(robots, repeats: int) -> list[dict]:
+    """The default soft solve in a child with MUMPS's OpenBLAS on two threads (what every
+    benchmark process ran until trajopt.blas pinned the right copy) against one (the pin),
+    alternating: alone on the machine, and two such children at once (each with the same
+    setting, as in a side-by-side benchmark run or two Ray workers)."""
+    def children(robot, threads, count):
+        procs = [subprocess.Popen([sys.executable, "-c", _BLAS_CHILD, robot, str(threads)], stdout=subprocess.PIPE,
+                                  stderr=subprocess.DEVNULL, text=True) for _ in range(count)]
+        outs = [p.communicate()[0] for p in procs]
+        if any(p.returncode for p in procs):
+            raise RuntimeError(f"a BLAS child failed ({robot}, {threads} threads)")
+        return [json.loads(out.strip().splitlines()[-1]) for out in outs]
+
+    rows = []
+    for load, count in (("alone", 1), ("side by side", 2)):
+        for robot in robots:
+            runs = {2: [], 1: []}
+            for _ in range(repeats):
+                for threads in runs:
+                    runs[threads].extend(children(robot, threads, count))
+            med = {n: {k: statistics.median(r[k] for r in rs) for k in ("solve_s", "cpu_s", "iterations")}
+                   for n, rs in runs.items()}
+            row = {"idea": f"MUMPS's OpenBLAS on one thread (trajopt.blas), {load}", "robot": robot,
+                   "repeats": repeats, "processes": count, "baseline": med[2], "with_idea": med[1],
+                   "ratio": med[1]["solve_s"] / med[2]["solve_s"],
+                   "same_iterations": len({r["iterations"] for rs in runs.values() for r in rs}) == 1,
+                   "cost_spread": float(np.ptp([r["cost"] for rs in runs.values() for r in rs])),
+                   "threads_seen": sorted({r["threads"] for rs in runs.values() for r in rs})}
+            rows.append(row)
+            print(json.dumps(row), flush=True)
+    return rows
+
+
 def bench_codegen(opt_levels, robot: str = "planar_hopper") -> list[dict]:
     import casadi as ca
 
@@ -257,7 +309,7 @@ def main(argv=None) -> int:
     import assets
 
     parser = argparse.ArgumentParser(prog="python -m benchmarks.planner_ideas")
-    parser.add_argument("what", choices=["build", "heap", "codegen", "options", "coarse", "all"])
+    parser.add_argument("what", choices=["build", "heap", "blas", "codegen", "options", "coarse", "all"])
     parser.add_argument("--robots", nargs="+", default=list(assets.ROBOTS), choices=list(assets.ROBOTS))
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--opt-levels", nargs="+", default=["-O0"], help="codegen: gcc optimisation levels")
@@ -273,6 +325,8 @@ def main(argv=None) -> int:
         out["build"] = bench_build(args.robots, args.repeats)
     if args.what in ("heap", "all"):
         out["heap"] = bench_heap(args.robots, args.repeats)
+    if args.what in ("blas", "all"):
+        out["blas"] = bench_blas(args.robots, max(1, min(args.repeats, 2)))
     if args.what in ("codegen", "all"):
         out["codegen"] = bench_codegen(args.opt_levels)
     if args.what in ("options", "all"):

@@ -4,7 +4,8 @@
     python scripts/planner_tables.py ideas IDEAS.json --measured "..." [--out docs/results/planner_ideas.json]
     python scripts/planner_tables.py library BENCH.json [...] --measured "..."          # planner_library.json
     python scripts/planner_tables.py library-random BENCH.json --measured "..."         # random_tasks_library.json
-    python scripts/planner_tables.py library-starts STARTS.json --measured "..."        # planner_library_starts.json
+    python scripts/planner_tables.py library-starts STARTS.json [...] --measured "..."  # planner_library_starts.json
+    python scripts/planner_tables.py blas IDEAS.json --measured "..."                   # planner_blas.json
 
 ``baseline`` takes ``python -m benchmarks.bench_planner baseline --json`` files (e.g. one per
 robot group, run side by side) and writes one row per robot × contact model: now against the
@@ -139,9 +140,16 @@ def _seconds(x: float) -> str:
 
 
 def _repeats(rows: list[dict], key: str) -> str:
-    """The rows' repeat counts, e.g. ``5`` or ``1-5`` (rows of older runs have no ``baseline_repeats``: 1)."""
-    counts = sorted({int(r.get(key, 1)) for r in rows})
-    return str(counts[0]) if len(counts) == 1 else f"{counts[0]}-{counts[-1]}"
+    """The rows' repeat count, e.g. ``5``, or per robot, ``5 (planar_hopper, biped) / 1 (hopper3d)``
+    (rows of older runs have no ``baseline_repeats``: 1)."""
+    by_count: dict[int, list[str]] = {}
+    for r in rows:
+        robots = by_count.setdefault(int(r.get(key, 1)), [])
+        if r["robot"] not in robots:
+            robots.append(r["robot"])
+    if len(by_count) == 1:
+        return str(next(iter(by_count)))
+    return " / ".join(f"{n} ({', '.join(robots)})" for n, robots in sorted(by_count.items(), reverse=True))
 
 
 def library(benches: list[dict], measured: str, env: dict) -> dict:
@@ -203,10 +211,36 @@ def library_random(benches: list[dict], measured: str, env: dict) -> dict:
     }
 
 
-def library_starts(bench: dict, measured: str, env: dict) -> dict:
-    """``python -m benchmarks.library_starts --json``: one row per cell and way of starting."""
+def blas(bench: dict, measured: str, env: dict) -> dict:
+    """``python -m benchmarks.planner_ideas blas --json``: one row per robot and load."""
+    rows = []
+    for r in bench["blas"]:
+        a, b = r["with_idea"], r["baseline"]
+        rows.append([r["robot"], r["idea"].rsplit(", ", 1)[-1], f"{a['solve_s']:.2f} / {a['cpu_s']:.2f}",
+                     f"{b['solve_s']:.2f} / {b['cpu_s']:.2f}", f"{a['iterations']:.0f} / {b['iterations']:.0f}",
+                     f"{r['cost_spread']:.1e}", f"{r['ratio']:.2f}"])
+    return {
+        "title": "MUMPS's OpenBLAS on one thread against two (default soft task, Hermite-Simpson, a child process per solve)",
+        "source": table_source(f"python -m benchmarks.planner_ideas blas --repeats {_repeats(bench['blas'], 'repeats')} "
+                               "--json F", measured, env, _load_note(_loads(bench))),
+        "notes": ("Two threads: what every benchmark process ran until trajopt.blas pinned the copy of the library "
+                  "MUMPS calls; one: the pin. Times: the solve's wall / CPU s (build excluded), median of the "
+                  "repeats (side by side: of both children's), the settings alternating. Side by side: two such children at "
+                  "once, as in a side-by-side benchmark run or two Ray workers. Cost spread: largest minus smallest objective over all the runs "
+                  "of the row. Ratio: one thread's wall time over two threads'."),
+        "columns": ["robot", "processes", "one thread wall / CPU [s]", "two threads wall / CPU [s]",
+                    "iterations (one / two)", "cost spread", "ratio"],
+        "rows": rows,
+    }
+
+
+def library_starts(benches: list[dict], measured: str, env: dict) -> dict:
+    """``python -m benchmarks.library_starts --json`` files (e.g. one per process run side by
+    side): one row per cell and way of starting."""
+    starts = [r for b in benches for r in b["starts"]]
+    loads = [v for b in benches for v in _loads(b)]
     out = []
-    for r in bench["starts"]:
+    for r in starts:
         ok = r["success"].split("/")[0] == r["success"].split("/")[1]
         stages = " + ".join(str(i) for i in r["stage_iterations"])
         out.append([r["robot"], r["contact"], r["way"], r["success"],
@@ -216,8 +250,8 @@ def library_starts(bench: dict, measured: str, env: dict) -> dict:
                     f"{r['wall_ratio']:.2f}" if "wall_ratio" in r else "1"])
     return {
         "title": "Ways to start a library solve, against the default primal-dual start in the same run (Hermite-Simpson, the task's N)",
-        "source": table_source(f"python -m benchmarks.library_starts --repeats {_repeats(bench['starts'], 'repeats')} "
-                               "--json F", measured, env, _load_note(_loads(bench))),
+        "source": table_source(f"python -m benchmarks.library_starts --repeats {_repeats(starts, 'repeats')} "
+                               "--json F", measured, env, _load_note(loads)),
         "notes": ("The default task of each cell from a library of the two tasks of bench_planner.LIBRARY_GOALS "
                   "(solved from nothing in the same process, the solvers built once); wall / CPU of the whole call, "
                   "median of the repeats; iterations: median, and the first run's per stage (the goal steps: one "
@@ -231,7 +265,7 @@ def library_starts(bench: dict, measured: str, env: dict) -> dict:
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="python scripts/planner_tables.py")
-    parser.add_argument("what", choices=["baseline", "ideas", "library", "library-random", "library-starts"])
+    parser.add_argument("what", choices=["baseline", "ideas", "library", "library-random", "library-starts", "blas"])
     parser.add_argument("inputs", nargs="+")
     parser.add_argument("--measured", required=True, help="when and on which commit the benchmark ran")
     parser.add_argument("--out", default=None)
@@ -245,8 +279,10 @@ def main(argv=None) -> int:
         table, out = library(benches, args.measured, env), args.out or "docs/results/planner_library.json"
     elif args.what == "library-random":
         table, out = library_random(benches, args.measured, env), args.out or "docs/results/random_tasks_library.json"
+    elif args.what == "blas":
+        table, out = blas(benches[0], args.measured, env), args.out or "docs/results/planner_blas.json"
     elif args.what == "library-starts":
-        table, out = library_starts(benches[0], args.measured, env), args.out or "docs/results/planner_library_starts.json"
+        table, out = library_starts(benches, args.measured, env), args.out or "docs/results/planner_library_starts.json"
     else:
         table, out = ideas(benches[0], args.measured, env), args.out or "docs/results/planner_ideas.json"
     write_text(Path(out), json.dumps(table, indent=2, ensure_ascii=False) + "\n")

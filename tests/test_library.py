@@ -87,6 +87,20 @@ def test_a_library_start_reaches_the_goal_in_fewer_iterations(batch):
     assert "foreign.npz" in batch["library"].skipped
 
 
+def test_restart_options_reach_only_their_own_restart_solver(batch):
+    """``solve(restart_options=...)`` builds a restart solver of its own: an iteration cap given
+    there stops that restart, and the library's default restart afterwards is the one of the
+    fixture, iteration for iteration."""
+    from trajopt.library import solve_from_library
+    from trajopt.problem import Problem
+
+    task = Problem.for_task("planar_hopper", goal=[1.0])
+    capped = solve_from_library(task, batch["library"], restart_options={"ipopt.max_iter": 3})
+    assert not capped.success and capped.iterations == 3 and "Maximum_Iterations" in capped.status
+    again = solve_from_library(task, batch["library"])
+    assert again.success and again.iterations == batch["warm"].iterations
+
+
 def test_a_plan_file_keeps_its_nlp_solution(batch, tmp_path):
     """The NLP's primal-dual point survives the file, and its parts go together."""
     from trajopt.plan_meta import TrajectoryError

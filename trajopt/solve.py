@@ -218,7 +218,7 @@ def solve(problem: Problem, scheme: str = "hermite_simpson", solver: str = "ipop
           contact_ties: str = "stance", midpoint_rate: bool = False,
           stiffness_schedule=None, soft_start: bool = True, eps_schedule=None,
           max_penetration: float | None = None, shared_build: bool = False,
-          warm_duals: bool = False) -> SolveResult:
+          warm_duals: bool = False, restart_options: dict | None = None) -> SolveResult:
     """Transcribe ``problem`` with ``scheme`` and solve it.
 
     Args:
@@ -249,6 +249,9 @@ def solve(problem: Problem, scheme: str = "hermite_simpson", solver: str = "ipop
             instead of the resampled plan alone (``trajopt.library``); a hard plan solved to
             ``eps_final`` or below then resumes at ``eps_final`` (no homotopy, unless
             ``eps_schedule`` is given).
+        restart_options: IPOPT options over ``WARM_START_OPTIONS`` for the solver that restarts
+            from a primal-dual point (later homotopy stages, ``warm_duals``); e.g. the library's
+            ``LIBRARY_RESTART_OPTIONS``. A solver of its own, cached under these options.
         shared_build: transcribe with the goal as an NLP parameter and take the IPOPT solvers
             from ``SOLVER_CACHE``, building them on first use: a batch of tasks that differ in
             goal and start (``trajopt.library``, ``bench_planner library``) builds once. The
@@ -335,7 +338,9 @@ def solve(problem: Problem, scheme: str = "hermite_simpson", solver: str = "ipop
         warm_solver = None
         shared = _derivatives_of(nlp_solver) if solver == "ipopt" else {}
         if solver == "ipopt" and (len(schedule) > 1 or dual_start):  # later stages restart IPOPT from the previous primal-dual point
-            warm_solver = build("nlp_warm", {**opts, **WARM_START_OPTIONS, **shared})
+            restart = dict(sorted((restart_options or {}).items()))
+            name = "nlp_warm" + (f"_{hashlib.sha256(repr(restart).encode()).hexdigest()[:12]}" if restart else "")
+            warm_solver = build(name, {**opts, **WARM_START_OPTIONS, **restart, **shared})
         build_s = time.perf_counter() - t_build
         stages, iterations, t0, cpu0 = [], 0, time.perf_counter(), time.process_time()
         sol, stats = None, {}
