@@ -246,6 +246,34 @@ def _timed(call):
     return result, time.perf_counter() - t0, time.process_time() - c0
 
 
+def summarize_runs(runs) -> dict:
+    """Runs of one call, ``(result, wall, cpu)`` triples of ``_timed``: successes, median wall /
+    CPU s and iterations, and the first run's cost and goal error."""
+    first = runs[0][0]
+    return {"success": f"{sum(r.success for r, _, _ in runs)}/{len(runs)}",
+            "wall_s": statistics.median(w for _, w, _ in runs), "cpu_s": statistics.median(c for _, _, c in runs),
+            "iterations": statistics.median(r.iterations for r, _, _ in runs), "cost": first.cost,
+            "goal_error_m": first.goal_error_m}
+
+
+def build_library(robot: str, contact: str, folder: Path, max_wall_time: float = 600, **solve_kwargs):
+    """Solve the tasks of ``LIBRARY_GOALS[robot]`` from nothing into ``folder`` (the solvers
+    built once, ``solve(shared_build=True)``); the ``PlanLibrary`` and one row per task (goal,
+    success, wall / CPU s, iterations)."""
+    from trajopt.library import PlanLibrary
+    from trajopt.problem import Problem
+    from trajopt.solve import solve
+
+    built = []
+    for i, goal in enumerate(LIBRARY_GOALS[robot]):
+        r, wall, cpu = _timed(lambda: solve(Problem.for_task(robot, contact=contact, goal=goal),
+                                            max_wall_time=max_wall_time, shared_build=True, **solve_kwargs))
+        built.append({"goal": goal, "success": r.success, "wall_s": wall, "cpu_s": cpu, "iterations": r.iterations})
+        if r.success:
+            r.trajectory.save(Path(folder) / f"{contact}_{i}.npz")
+    return PlanLibrary(folder), built
+
+
 def bench_library(repeats: int, robots, contacts=None, baseline_repeats: int = 1) -> list[dict]:
     """Library mode against the default, per robot × contact model (HS, the task's N), in one
     process: the default task solved from nothing (``baseline_repeats``, the times of
@@ -259,17 +287,14 @@ def bench_library(repeats: int, robots, contacts=None, baseline_repeats: int = 1
 
     from trajopt.audit import audit
     from trajopt.contact import CONTACT_MODELS
-    from trajopt.library import PlanLibrary, solve_from_library
+    from trajopt.library import solve_from_library
     from trajopt.problem import Problem
     from trajopt.solve import SOLVER_CACHE, solve
 
     def summary(runs):
         first = runs[0][0]
         verdict = audit(first.trajectory) if first.trajectory is not None else None
-        return {"success": f"{sum(r.success for r, _, _ in runs)}/{len(runs)}",
-                "wall_s": statistics.median(w for _, w, _ in runs), "cpu_s": statistics.median(c for _, _, c in runs),
-                "iterations": statistics.median(r.iterations for r, _, _ in runs), "cost": first.cost,
-                "goal_error_m": first.goal_error_m, "audit_passed": verdict["passed"] if verdict else None,
+        return {**summarize_runs(runs), "audit_passed": verdict["passed"] if verdict else None,
                 "audit_failed_checks": verdict["failed_checks"] if verdict else None}
 
     rows = []
@@ -279,15 +304,7 @@ def bench_library(repeats: int, robots, contacts=None, baseline_repeats: int = 1
                 SOLVER_CACHE.clear()
                 cold = [_timed(lambda: solve(Problem.for_task(robot, contact=contact), max_wall_time=600))
                         for _ in range(baseline_repeats)]
-                built = []
-                for i, goal in enumerate(LIBRARY_GOALS[robot]):
-                    r, wall, cpu = _timed(lambda: solve(Problem.for_task(robot, contact=contact, goal=goal),
-                                                        max_wall_time=600, shared_build=True))
-                    built.append({"goal": goal, "success": r.success, "wall_s": wall, "cpu_s": cpu,
-                                  "iterations": r.iterations})
-                    if r.success:
-                        r.trajectory.save(Path(folder) / f"{contact}_{i}.npz")
-                library = PlanLibrary(folder)
+                library, built = build_library(robot, contact, Path(folder))
                 warm = [_timed(lambda: solve_from_library(Problem.for_task(robot, contact=contact), library,
                                                           max_wall_time=600)) for _ in range(repeats)]
                 start = warm[0][0].trajectory.meta.get("warm_start_from") if warm[0][0].trajectory else None

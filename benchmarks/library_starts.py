@@ -33,7 +33,6 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
-import statistics
 import sys
 import tempfile
 from pathlib import Path
@@ -55,34 +54,17 @@ WAYS = ("states", "ipopt", "goal-steps", "eps-plans", "elastic")
 DEFAULT_CELLS = ("planar_hopper:hard_coulomb", "hopper3d:soft", "biped:hard_noslip")
 
 
-def _library(robot: str, contact: str, folder: Path, **kwargs):
-    """Solve LIBRARY_GOALS from nothing into ``folder``; the PlanLibrary and the solves' iterations."""
-    from benchmarks.bench_planner import LIBRARY_GOALS
-    from trajopt.library import PlanLibrary
-    from trajopt.problem import Problem
-    from trajopt.solve import solve
-
-    built = []
-    for i, goal in enumerate(LIBRARY_GOALS[robot]):
-        r = solve(Problem.for_task(robot, contact=contact, goal=goal), shared_build=True, max_wall_time=900, **kwargs)
-        built.append({"goal": goal, "success": r.success, "iterations": r.iterations})
-        if r.success:
-            r.trajectory.save(folder / f"{contact}_{i}.npz")
-    return PlanLibrary(folder), built
-
-
 def _summary(runs) -> dict:
-    first = runs[0][0]  # runs: (result, wall, cpu) triples of bench_planner._timed
-    return {"success": f"{sum(r.success for r, _, _ in runs)}/{len(runs)}",
-            "wall_s": statistics.median(w for _, w, _ in runs), "cpu_s": statistics.median(c for _, _, c in runs),
-            "iterations": statistics.median(r.iterations for r, _, _ in runs),
-            "stage_iterations": [s["iterations"] for s in first.stages],
-            "cost": first.cost if np.isfinite(first.cost) else None, "goal_error_m": first.goal_error_m,
-            "status": first.status}
+    """``bench_planner.summarize_runs`` with the first run's stages and IPOPT status."""
+    from benchmarks.bench_planner import summarize_runs
+
+    first = runs[0][0]
+    return {**summarize_runs(runs), "stage_iterations": [s["iterations"] for s in first.stages],
+            "cost": first.cost if np.isfinite(first.cost) else None, "status": first.status}
 
 
 def bench_cell(robot: str, contact: str, repeats: int, ways=WAYS, options=tuple(OPTION_VARIANTS)) -> list[dict]:
-    from benchmarks.bench_planner import _timed
+    from benchmarks.bench_planner import _timed, build_library
     from trajopt.library import LIBRARY_EPS_SCHEDULE, solve_from_library
     from trajopt.problem import Problem
     from trajopt.solve import SOLVER_CACHE, solve
@@ -103,7 +85,7 @@ def bench_cell(robot: str, contact: str, repeats: int, ways=WAYS, options=tuple(
     with tempfile.TemporaryDirectory(prefix=f"starts_{robot}_") as tmp:
         SOLVER_CACHE.clear()
         (Path(tmp) / "final").mkdir()
-        library, built = _library(robot, contact, Path(tmp) / "final")
+        library, built = build_library(robot, contact, Path(tmp) / "final", max_wall_time=900)
         entry = library.nearest(task(), "hermite_simpson")
         solve_from_library(task(), library, max_wall_time=600)  # builds the warm solver: not timed
         base = record("primal-dual", [_timed(lambda: solve_from_library(task(), library, max_wall_time=600))
@@ -141,13 +123,14 @@ def bench_cell(robot: str, contact: str, repeats: int, ways=WAYS, options=tuple(
 
         if hard and "eps-plans" in ways:
             (Path(tmp) / "eps").mkdir()
-            loose, built_loose = _library(robot, contact, Path(tmp) / "eps", eps_final=1e-4)
+            loose, built_loose = build_library(robot, contact, Path(tmp) / "eps", max_wall_time=900, eps_final=1e-4)
             record("eps 1e-4 plans", [_timed(lambda: solve_from_library(task(), loose, max_wall_time=600,
                                                                         eps_schedule=(1e-4,)))
                                       for _ in range(repeats)], base, library_tasks=built_loose)
         if hard and "elastic" in ways:
             (Path(tmp) / "penalty").mkdir()
-            elastic, built_elastic = _library(robot, contact, Path(tmp) / "penalty", complementarity="penalty")
+            elastic, built_elastic = build_library(robot, contact, Path(tmp) / "penalty", max_wall_time=900,
+                                                   complementarity="penalty")
             solve_from_library(task(), elastic, max_wall_time=600, complementarity="penalty")  # warm solver build
             record("elastic mode", [_timed(lambda: solve_from_library(task(), elastic, max_wall_time=600,
                                                                       complementarity="penalty"))

@@ -151,7 +151,7 @@ import trajopt.blas as B
 import trajopt.solve as S
 from trajopt.problem import Problem
 threads = int(sys.argv[2])
-S.pin_blas_threads = lambda *_: B._casadi_openblas().openblas_set_num_threads(threads)
+S.pin_blas_threads = lambda *_: B.pin_blas_threads(threads)  # solve's own pin, to this child's count
 r = S.solve(Problem.for_task(sys.argv[1]))
 print(json.dumps({"solve_s": r.solve_time_s, "cpu_s": r.solve_cpu_s, "iterations": r.iterations, "cost": r.cost,
                   "threads": B._casadi_openblas().openblas_get_num_threads(), "copies": len(B.mapped_casadi_openblas())}))

@@ -250,8 +250,9 @@ def solve(problem: Problem, scheme: str = "hermite_simpson", solver: str = "ipop
             ``eps_final`` or below then resumes at ``eps_final`` (no homotopy, unless
             ``eps_schedule`` is given).
         restart_options: IPOPT options over ``WARM_START_OPTIONS`` for the solver that restarts
-            from a primal-dual point (later homotopy stages, ``warm_duals``); e.g. the library's
-            ``LIBRARY_RESTART_OPTIONS``. A solver of its own, cached under these options.
+            from a primal-dual point (later homotopy stages, ``warm_duals``), e.g.
+            ``{"ipopt.mu_strategy": "adaptive"}`` (``benchmarks/library_starts.py --options``).
+            A solver of its own, cached under these options.
         shared_build: transcribe with the goal as an NLP parameter and take the IPOPT solvers
             from ``SOLVER_CACHE``, building them on first use: a batch of tasks that differ in
             goal and start (``trajopt.library``, ``bench_planner library``) builds once. The
