@@ -6,7 +6,7 @@
         [--workers N] [--address auto|ray://HOST:PORT]
     python -m trajopt solve --robot planar_hopper [--task hop_forward] [--contact soft]
         [--scheme hermite_simpson] [--solver ipopt] [--nodes N] [--goal-x X] [--goal-y Y]
-        [--duration T] [--initial-height H] [--variable-dt] [--warm-start PLAN | --library DIR] [--stiffen]
+        [--duration T] [--initial-height H] [--variable-dt] [--warm-start PLAN | --library DIR [--contact-schedule S]] [--stiffen]
         [--max-penetration D] [--free-end]
         [--out plans/plan.npz] [--plot F.png] [--json]
 
@@ -71,6 +71,10 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--library", default=None, metavar="DIR",
                    help="a folder of plans: start from the one of the same robot, task and contact model (else its "
                         "soft plan) whose goal and start height are nearest (trajopt.library)")
+    s.add_argument("--contact-schedule", default=None, choices=["stance", "full", "free"],
+                   help="--library, hard contacts: hold the library plan's stance and flight and its sticking and sliding "
+                        "(default 'full'), its stance and flight only ('stance'), or restart the full complementarity "
+                        "NLP ('free')")
     s.add_argument("--stiffen", action="store_true",
                    help="soft contact: stiffness continuation to f0 = 5 N, kappa = 3.16e5 N/m (trajopt.solve.STIFFNESS_SCHEDULE)")
     s.add_argument("--max-penetration", type=number_in(0.0, 0.1, " m"), default=None, metavar="D",
@@ -146,6 +150,8 @@ def cmd_solve(args) -> int:
     warm = library = None
     if args.warm_start and args.library:
         raise UsageError("--warm-start and --library both choose the start; give one of them")
+    if args.contact_schedule is not None and not args.library:
+        raise UsageError("--contact-schedule applies to a start from --library; give --library DIR")
     if args.library:
         from trajopt.library import PlanLibrary
         try:
@@ -169,11 +175,14 @@ def cmd_solve(args) -> int:
                    max_penetration=args.max_penetration)
     if library is not None:
         from trajopt.library import solve_from_library
+        if args.contact_schedule is not None:
+            options["contact_schedule"] = args.contact_schedule
         result = solve_from_library(problem, library, shared_build=False, **options)
         start = result.trajectory.meta.get("warm_start_from") if result.trajectory is not None else None
         if verbose:
-            print(f"  started from {start['file'] if start else 'nothing (no plan of this task in the library)'}",
-                  flush=True)
+            held = result.trajectory.meta.get("contact_schedule") if result.trajectory is not None else None
+            print(f"  started from {start['file'] if start else 'nothing (no plan of this task in the library)'}"
+                  + (f"; contact schedule: {held}" if held else ""), flush=True)
     else:
         result = solve(problem, warm_start=warm, **options)
     written = None
@@ -197,6 +206,8 @@ def cmd_solve(args) -> int:
                "max_complementarity": result.max_complementarity, "plan": written,
                "warm_start_from": (result.trajectory.meta.get("warm_start_from")
                                    if result.trajectory is not None else None),
+               "contact_schedule": (result.trajectory.meta.get("contact_schedule")
+                                    if result.trajectory is not None else None),
                "audit_passed": None if audit_result is None else audit_result["passed"], "audit": audit_result,
                "environment": environment()}
     if args.json:

@@ -38,6 +38,12 @@ from trajopt.trajectory import Trajectory, TrajectoryError
 
 #: the ε stages before ``eps_final`` when the warm start is a hard-contact plan without its NLP solution
 LIBRARY_EPS_SCHEDULE = (1e-3, 1e-4)
+#: a hard restart from a plan's primal-dual point first holds the plan's contact schedule, stance
+#: and flight, sticking and sliding (``solve(contact_schedule=...)``). Measured (default tasks,
+#: a two-plan library, by hand 2026-12-25): Coulomb 37 / 36 / 37 iterations (planar / biped /
+#: 3D) against 113 / 120 / 93 holding stance only and 299 / 511 / 177 restarting the full NLP,
+#: costs within 0.04 % of the full restart's; see docs/results.md, "Batch mode"
+LIBRARY_CONTACT_SCHEDULE = "full"
 
 
 @dataclasses.dataclass(frozen=True)
@@ -107,10 +113,13 @@ def solve_from_library(problem: Problem, library: PlanLibrary | None, scheme: st
                        shared_build: bool = True, **solve_kwargs):
     """``trajopt.solve.solve`` warm-started from the library's nearest plan (from nothing if
     it has none): from its primal-dual NLP point where the shapes match (``warm_duals``), else
-    from its states, with ``LIBRARY_EPS_SCHEDULE`` after a hard-contact plan; the result's plan
+    from its states, with ``LIBRARY_EPS_SCHEDULE`` after a hard-contact plan. A hard restart
+    from a primal-dual point first solves on the neighbour's contact schedule
+    (``LIBRARY_CONTACT_SCHEDULE`` unless ``contact_schedule`` is given). The result's plan
     meta names the plan it started from (``warm_start_from``)."""
     from trajopt.solve import solve
 
+    solve_kwargs.setdefault("contact_schedule", LIBRARY_CONTACT_SCHEDULE)
     entry = library.nearest(problem, scheme) if library is not None else None
     warm = Trajectory.load(entry.path) if entry is not None else None
     if warm is not None and warm.nlp_x is None and entry.contact != "soft" and problem.contact.hard:

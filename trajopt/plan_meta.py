@@ -52,6 +52,7 @@ class PlanMeta(TypedDict, total=False):
     build_time_s: float         # transcription and solver set-up, s
     build_reused: bool          # solve(shared_build=True) took its IPOPT solvers from the process's cache
     warm_duals: bool            # IPOPT restarted from the warm plan's own primal-dual NLP point (solve(warm_duals=True))
+    contact_schedule: str       # a primal-dual restart of a hard plan: the warm plan's schedule it was solved on, "stance", "full" or "free" (solve(contact_schedule=...)); None otherwise
     warm_start_from: dict       # the library plan it started from {file, goal, initial_height} (trajopt.library)
     cost: float
     nodes: int
@@ -98,6 +99,7 @@ KEY_TYPES: dict[str, tuple] = {
     "contact": (str,), "scheme": (str,), "solver": (str,), "transcription": (str,), "status": (str,), "success": (bool,),
     "converged": (bool,), "failure": _OPT_STR, "iterations": _INT, "solve_time_s": _NUM,
     "solve_cpu_s": _NUM, "build_time_s": _NUM, "build_reused": (bool,), "warm_duals": (bool,),
+    "contact_schedule": (str, type(None)),
     "warm_start_from": (dict, type(None)), "cost": _NUM, "nodes": _INT, "duration": _NUM,
     "variable_dt": (bool,), "complementarity": _OPT_STR, "eps_final": _OPT_NUM,
     "contact_ties": _OPT_STR, "soft_contact_params": (dict, type(None)), "soft_stages": (list, type(None)),

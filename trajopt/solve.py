@@ -67,6 +67,12 @@ DEPTH_PROBE_ITER = 1000
 WARM_START_OPTIONS = {"ipopt.warm_start_init_point": "yes", "ipopt.warm_start_bound_push": 1e-9,
                       "ipopt.warm_start_mult_bound_push": 1e-9, "ipopt.mu_init": 1e-5}
 
+#: ``solve(contact_schedule=...)``: what of a warm plan's contact schedule a restart holds
+CONTACT_SCHEDULES = ("free", "stance", "full")
+#: a plan solved on a fixed contact schedule is kept if it meets every bound of the full NLP
+#: within this (scaled units; IPOPT's own bound relaxation leaves ~1e-8)
+SCHEDULE_TOLERANCE = 1e-7
+
 
 @dataclass
 class SolveResult:
@@ -218,7 +224,8 @@ def solve(problem: Problem, scheme: str = "hermite_simpson", solver: str = "ipop
           contact_ties: str = "stance", midpoint_rate: bool = False,
           stiffness_schedule=None, soft_start: bool = True, eps_schedule=None,
           max_penetration: float | None = None, shared_build: bool = False,
-          warm_duals: bool = False, restart_options: dict | None = None) -> SolveResult:
+          warm_duals: bool = False, restart_options: dict | None = None,
+          contact_schedule: str = "free") -> SolveResult:
     """Transcribe ``problem`` with ``scheme`` and solve it.
 
     Args:
@@ -253,6 +260,14 @@ def solve(problem: Problem, scheme: str = "hermite_simpson", solver: str = "ipop
             from a primal-dual point (later homotopy stages, ``warm_duals``), e.g.
             ``{"ipopt.mu_strategy": "adaptive"}`` (``benchmarks/library_starts.py --options``).
             A solver of its own, cached under these options.
+        contact_schedule: hard contacts with a primal-dual start (``warm_duals``): ``free``
+            (default) restarts the full NLP; ``stance`` first solves it with the warm plan's
+            stance and flight held by bounds at every point (``Transcription.schedule_bounds``:
+            Φ = 0 or λ_n = 0; Coulomb's sticking and sliding stay complementarity), ``full``
+            holds sticking and sliding too (a smooth NLP without complementarity). If that
+            converges to a point of the full NLP (every bound within ``SCHEDULE_TOLERANCE``) it is
+            the plan, a local optimum for the warm plan's contact sequence (stage ``schedule``);
+            otherwise the full NLP is restarted from the warm point, its iterations added.
         shared_build: transcribe with the goal as an NLP parameter and take the IPOPT solvers
             from ``SOLVER_CACHE``, building them on first use: a batch of tasks that differ in
             goal and start (``trajopt.library``, ``bench_planner library``) builds once. The
@@ -275,6 +290,8 @@ def solve(problem: Problem, scheme: str = "hermite_simpson", solver: str = "ipop
         raise ValueError("fatrop does not apply here: its structure detection needs x_{k+1} = F(x_k, u_k) "
                          "stages, and this transcription (accelerations and midpoints as variables, implicit "
                          "dynamics) has none; use --solver ipopt or sqp")
+    if contact_schedule not in CONTACT_SCHEDULES:
+        raise ValueError(f"unknown contact schedule {contact_schedule!r}; allowed: {', '.join(CONTACT_SCHEDULES)}")
     check_max_penetration(problem.contact.name, max_penetration)  # before the soft start's work
     pre = None
     # rest continuation: the plan with a free end first, then its last node made a static
@@ -345,13 +362,25 @@ def solve(problem: Problem, scheme: str = "hermite_simpson", solver: str = "ipop
         build_s = time.perf_counter() - t_build
         stages, iterations, t0, cpu0 = [], 0, time.perf_counter(), time.process_time()
         sol, stats = None, {}
+        schedule_used = None
+        if dual_start and needs_homotopy:
+            schedule_used = "free"
+        if contact_schedule != "free" and dual_start and needs_homotopy and warm_solver is not None:
+            fixed, it, status = _solve_fixed_schedule(tr, nlp_solver, warm_solver, w0, lam_x, lam_g,
+                                                      tr.parameter_values(eps_final, pc0),
+                                                      friction=contact_schedule == "full")
+            iterations += it
+            stages.append({"schedule": contact_schedule, "eps": eps_final, "status": status, "iterations": it,
+                           "success": fixed is not None})
+            if fixed is not None:
+                sol, schedule_used = fixed, contact_schedule  # the plan; no restart of the full NLP
         depth_rows = tr.g_kind == "penetration"
         staged_depth = bool(depth_rows.any()) and n_free > 1
         # the bounded first stage, tried with an iteration cap (the planar hop and the biped
         # converge in 215-265 iterations; the 3D hopper's infeasible try ran 2623 before IPOPT said so)
         probe_solver = (build("nlp_depth", {**opts, **shared, "ipopt.max_iter": min(max_iter, DEPTH_PROBE_ITER)})
                         if staged_depth and solver == "ipopt" else nlp_solver)
-        for stage, (eps, pc) in enumerate(schedule):
+        for stage, (eps, pc) in enumerate(schedule if sol is None else ()):
             if interrupted:  # a Ctrl-C while the solvers were built
                 break
             # a depth bound under a stiffness schedule tightens with the stiffness: 2^(n-1-k)·D at
@@ -425,6 +454,7 @@ def solve(problem: Problem, scheme: str = "hermite_simpson", solver: str = "ipop
         "contact": problem.contact.name, "scheme": sch.name, "solver": solver, "status": status,
         "success": success, "converged": converged, "failure": failure, "iterations": iterations, "solve_time_s": solve_s, "solve_cpu_s": solve_cpu_s,
         "build_time_s": build_s, "build_reused": reused, "warm_duals": dual_start,
+        "contact_schedule": schedule_used,
         "cost": float(sol["f"]), "nodes": problem.nodes, "duration": float(arrays["t"][-1]),
         "variable_dt": problem.variable_dt, "complementarity": complementarity if tr.n_products else None,
         "eps_final": schedule[-1][0] if tr.n_products else None,
@@ -460,6 +490,24 @@ def solve(problem: Problem, scheme: str = "hermite_simpson", solver: str = "ipop
                        cost=float(sol["f"]), max_defect=max_defect, max_dynamics_residual=max_res,
                        max_complementarity=max_comp, goal_error_m=goal_err, trajectory=traj, stages=stages,
                        converged=converged, failure=failure)
+
+
+def _solve_fixed_schedule(tr: Transcription, nlp_solver, warm_solver, y, lam_x, lam_g, p, friction=True):
+    """One IPOPT restart from (y, λ) with y's contact schedule fixed by bounds (see
+    ``solve(contact_schedule=...)``): (the solution dict or None, iterations, status).
+    None unless IPOPT converged and the point meets the full NLP's bounds."""
+    g = np.asarray(nlp_solver.get_function("nlp_g")(y, p)).ravel()
+    lbx, ubx, lbg, ubg, _ = tr.schedule_bounds(np.asarray(y).ravel(), g, friction)
+    sol = warm_solver(x0=y, lam_x0=lam_x, lam_g0=lam_g, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg, p=p)
+    stats = warm_solver.stats()
+    it, status = int(stats.get("iter_count", 0)), str(stats.get("return_status", "?"))
+    if not stats.get("success", False):
+        return None, it, status
+    x, gs = np.asarray(sol["x"]).ravel(), np.asarray(sol["g"]).ravel()
+    violation = max(np.max(tr.lbx - x), np.max(x - tr.ubx), np.max(tr.lbg - gs), np.max(gs - tr.ubg))
+    if not violation <= SCHEDULE_TOLERANCE:
+        return None, it, f"{status}, but {violation:.1e} outside the full NLP's bounds"
+    return sol, it, status
 
 
 def _goal_error(problem: Problem, q_final: np.ndarray) -> float:

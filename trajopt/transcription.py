@@ -122,6 +122,9 @@ class Transcription:
         self._size = 0
         self._g, self._lbg, self._ubg = [], [], []
         self._g_kind = []
+        # where each point's contact rows sit in g, and each tie's rows (schedule_bounds)
+        self.point_rows: list[tuple[_Block, int, int]] = []  # (point, first inequality row, first product row)
+        self.tie_rows: list[tuple[int, tuple, _Block]] = []  # (first row, the 2 gap points, force point)
         self.eps = self.sym.sym("eps")
         # the contact model's parameters (soft: f0, κ), set per solve stage; unpack and the
         # initial guess use pc_value, the values of the stage that produced the solution
@@ -241,6 +244,10 @@ class Transcription:
         self._ubg.append(np.broadcast_to(np.asarray(ub, float), (n,)).copy())
         self._g_kind += [kind] * n
 
+    @property
+    def _n_g(self) -> int:
+        return len(self._g_kind)
+
     def _point_vars(self, tag: str, first: bool = False, last: bool = False) -> _Block:
         p = self.problem
         lo, hi = p.x_lower.copy(), p.x_upper.copy()
@@ -288,10 +295,12 @@ class Transcription:
         def add_point_constraints(b):
             res, _, ineq, prod, _ = point_outputs(b)
             self._con(res, 0.0, 0.0, "dynamics")
+            ineq_row = self._n_g
             self._con(ineq, 0.0, np.inf, "contact")
             if self.max_penetration is not None:
                 self._con(self.problem.contact.gaps(w[b.x][: self.nv]), -self.max_penetration, np.inf, "penetration")
             if self.n_products:
+                self.point_rows.append((b, ineq_row, self._n_g))
                 if self.mode == "relaxed":
                     self._con(prod - self.eps, -np.inf, 0.0, "complementarity")
                 else:
@@ -316,6 +325,7 @@ class Transcription:
                     add_point_constraints(mid)
                     if self._tie is not None:
                         tie = self._tie(w[b0.x][: self.nv], w[b1.x][: self.nv], w[mid.z])
+                        self.tie_rows.append((self._n_g, (b0, b1), mid))
                         if self.mode == "relaxed":
                             self._con(tie - self.eps, -np.inf, 0.0, "complementarity")
                         else:
@@ -338,6 +348,9 @@ class Transcription:
         if self.tie_nodes:  # a node's force needs the foot on the ground at its neighbour nodes too
             for k, b in enumerate(self.nodes):
                 tie = self._node_tie(w, k, b)
+                N = len(self.nodes)
+                self.tie_rows += [(self._n_g, (self.nodes[max(k - 1, 0)], self.nodes[min(k + 1, N - 1)]), b),
+                                  (self._n_g + self.n_tie, (self.mids[max(k - 1, 0)], self.mids[min(k, N - 2)]), b)]
                 slack = self.eps if self.mode == "relaxed" else w[self.node_tie_slacks[k]]
                 self._con(tie - slack, -np.inf, 0.0, "complementarity")
         if p.variable_dt and p.fixed_duration:
@@ -353,6 +366,46 @@ class Transcription:
         self.lbx, self.ubx = np.concatenate(self._lbw), np.concatenate(self._ubw)
         self.lbg, self.ubg = np.concatenate(self._lbg), np.concatenate(self._ubg)
         self.g_kind = np.array(self._g_kind)
+
+    def schedule_bounds(self, y: np.ndarray, g: np.ndarray, friction: bool = True):
+        """Bounds that fix the contact schedule of a plan: the NLP without complementarity.
+
+        Args:
+            y: (n_w,) a plan's scaled NLP point of this transcription, g: its constraint values.
+        Returns:
+            (lbx, ubx, lbg, ubg, dropped): every complementarity pair held in the branch the plan
+            is in (``ContactModel.fixed_schedule``: stance or flight per contact and point,
+            sticking or sliding), the products that vanish by those bounds freed (``dropped``,
+            a bool mask over g). What remains is a smooth NLP with the plan's contact sequence.
+            A tie (a force here needs the foot on the ground at a neighbouring point) fixes the
+            smaller of that gap and this force.
+        """
+        c = self.problem.contact
+        lbx, ubx, lbg, ubg = self.lbx.copy(), self.ubx.copy(), self.lbg.copy(), self.ubg.copy()
+        dropped = self.g_kind == "complementarity"
+        ubg[dropped] = np.inf
+        ineq_row, n_ineq = {}, self._point.size1_out(2)
+        for b, i0, p0 in self.point_rows:
+            ineq_row[b.x.start] = i0
+            eq, zero, keep = c.fixed_schedule(g[i0: i0 + n_ineq], y[b.z], friction)
+            for r in eq:
+                lbg[i0 + r] = ubg[i0 + r] = 0.0
+            for j in zero:
+                lbx[b.z.start + j] = ubx[b.z.start + j] = 0.0
+            for r in keep:
+                ubg[p0 + r], dropped[p0 + r] = self.ubg[p0 + r], False
+        for r0, gap_points, fb in self.tie_rows:
+            for i in range(self.problem.robot.nc):
+                jn = fb.z.start + i * c.per_contact  # this point's normal force λ_n / W
+                for gp in gap_points:
+                    if ubx[jn] == 0.0:
+                        break
+                    row = ineq_row[gp.x.start] + c.gap_row(i)
+                    if y[jn] < g[row]:
+                        lbx[jn] = ubx[jn] = 0.0
+                    else:
+                        lbg[row] = ubg[row] = 0.0
+        return lbx, ubx, lbg, ubg, dropped
 
     def _between_gaps(self, x0, x1, h, scheme):
         """The feet's gaps at the TERRAIN_SAMPLES fractions of an interval, on the scheme's

@@ -120,6 +120,25 @@ class ContactModel:
     def products(self, q, v, z):
         return ca.SX.zeros(0)
 
+    def gap_row(self, c: int) -> int:
+        """Index of contact c's gap Φ among the rows of :meth:`inequalities`."""
+        raise NotImplementedError
+
+    def fixed_schedule(self, ineq: np.ndarray, z: np.ndarray, friction: bool = True) -> tuple[list, list, list]:
+        """The branch of every complementarity pair that one point of a plan is in, as bounds.
+
+        Args:
+            ineq: the point's :meth:`inequalities` (values), z: its variables (values).
+            friction: also fix sticking or sliding (Coulomb); False fixes stance or flight only
+                and keeps the friction's complementarity in stance.
+        Returns:
+            (rows of ``inequalities`` that become equalities = 0, indices of z fixed to 0, rows
+            of :meth:`products` that stay constraints). Every other product is then zero by the
+            bounds alone. A pair's branch is the factor that is smaller in the plan (both are
+            ≥ 0 and their product ≤ ε); the no-slip and Coulomb models say which factors follow.
+        """
+        return [], [], []
+
 
 class HardContact(ContactModel):
     """Shared part of the complementarity models: per contact, ``per_contact`` scaled force
@@ -149,6 +168,10 @@ class HardContact(ContactModel):
             for i, axis in enumerate(self.axes):
                 self.set_tangential(z, base, i, F[c, axis] / self.W)
         return z
+
+    def in_flight(self, ineq, z, c) -> bool:
+        """Contact c's normal pair branch: λ_n = 0 (True) or Φ = 0 (False), the smaller."""
+        return z[c * self.per_contact] < ineq[self.gap_row(c)]
 
     def forces(self, q, v, z):
         out = []

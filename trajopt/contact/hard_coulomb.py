@@ -53,6 +53,34 @@ class HardCoulomb(HardContact):
                 g += [mu * ln - lp - lm, gamma + vels[c][axis], gamma - vels[c][axis]]
         return ca.vertcat(*g)
 
+    def gap_row(self, c):
+        return c * self.per_contact  # z, the inequalities and the products share one layout
+
+    def fixed_schedule(self, ineq, z, friction=True):
+        eq, zero, keep = [], [], []
+        for c in range(self.nc):
+            base = c * self.per_contact
+            if self.in_flight(ineq, z, c):  # λ_n = 0, hence λ_t⁺ = λ_t⁻ = 0; γ stays free (≥ |Υ|)
+                zero += [base] + [base + 1 + 3 * i + j for i in range(len(self.axes)) for j in (0, 1)]
+                continue
+            eq.append(base)  # stance: Φ = 0
+            if not friction:  # the friction pairs stay complementarity constraints
+                keep += list(range(base + 1, base + self.per_contact))
+                continue
+            for i in range(len(self.axes)):
+                k = base + 1 + 3 * i  # rows k, k+1, k+2: cone, γ + Υ, γ − Υ; z k, k+1, k+2: λ⁺, λ⁻, γ
+                if z[k + 2] > ineq[k]:  # sliding (γ > 0): each slip pair by its smaller factor
+                    tight = [row for row, lam in ((k + 1, k), (k + 2, k + 1)) if ineq[row] <= z[lam]]
+                    eq += tight
+                    zero += [lam for row, lam in ((k + 1, k), (k + 2, k + 1)) if row not in tight]
+                    if tight:  # γ = |Υ| and the force on the cone's edge, against the slip
+                        eq.append(k)
+                    else:  # no friction, so no normal force (μ λ_n = λ⁺ + λ⁻ on the edge); γ free
+                        zero.append(base)
+                else:  # sticking: γ = 0, so Υ = 0 by γ ± Υ ≥ 0; λ⁺, λ⁻ free inside the cone
+                    zero.append(k + 2)
+        return eq, zero, keep
+
     def products(self, q, v, z):
         gaps, vels = self.gap_and_velocity(q, v)
         p = []

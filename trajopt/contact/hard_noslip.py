@@ -49,6 +49,20 @@ class HardNoSlip(HardContact):
                 g += [mu * ln - lt, mu * ln + lt]
         return ca.vertcat(*g)
 
+    def gap_row(self, c):
+        return c * (1 + 2 * len(self.axes))
+
+    def fixed_schedule(self, ineq, z, friction=True):  # no sliding to fix
+        eq, zero, keep = [], [], []
+        for c in range(self.nc):
+            if self.in_flight(ineq, z, c):  # λ_n = 0, hence λ_t = 0 by the cone
+                zero.append(c * self.per_contact)
+            else:  # Φ = 0, so Φ λ_t = 0; ±Υ_t λ_n ≤ ε stay (no sliding under a load)
+                eq.append(self.gap_row(c))
+                first = c * (1 + 4 * len(self.axes)) + 1
+                keep += [first + 4 * i + j for i in range(len(self.axes)) for j in (0, 1)]
+        return eq, zero, keep
+
     def products(self, q, v, z):
         gaps, vels = self.gap_and_velocity(q, v)
         p = []
