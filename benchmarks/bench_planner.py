@@ -9,6 +9,7 @@
     python -m benchmarks.bench_planner baseline  [--repeats 5] [--robots R ...]  # robot x contact, HS: now vs old settings
     python -m benchmarks.bench_planner library   [--repeats 5] [--robots R ...]  # from nothing vs from a plan library
     python -m benchmarks.bench_planner library-random [--tasks 20]               # the random tasks from a plan library
+    python -m benchmarks.bench_planner library-schedule [--tasks 20] [--contacts ...]  # hard random tasks: held schedule vs full restart
     python -m benchmarks.bench_planner all --json results/bench_planner.json
 
 Times: ``solve_time_s`` is the solver's wall-clock (IPOPT iterations, excluding the one-off
@@ -274,7 +275,7 @@ def build_library(robot: str, contact: str, folder: Path, max_wall_time: float =
     return PlanLibrary(folder), built
 
 
-def bench_library(repeats: int, robots, contacts=None, baseline_repeats: int = 1) -> list[dict]:
+def bench_library(repeats: int, robots, contacts=None, baseline_repeats: int = 1, schedules: bool = True) -> list[dict]:
     """Library mode against the default, per robot × contact model (HS, the task's N), in one
     process: the default task solved from nothing (``baseline_repeats``, the times of
     ``baseline``), then the tasks of ``LIBRARY_GOALS`` solved from nothing into a plan library
@@ -282,20 +283,23 @@ def bench_library(repeats: int, robots, contacts=None, baseline_repeats: int = 1
     ``repeats`` times from the library's nearest plan (``trajopt.library.solve_from_library``,
     the solvers already built). Times are wall / CPU of the whole call: transcription, cache
     look-up, loading the library plan, the solve; a hard solve from nothing includes its soft
-    start. Also cost, goal error and the audit of both plans."""
+    start. Also cost, goal error and the audit of both plans. With ``schedules``, a hard cell's
+    library restart is also timed in the other ``solve(contact_schedule=...)`` modes
+    (``library_schedules``; the default mode is ``LIBRARY_CONTACT_SCHEDULE``)."""
     import tempfile
 
     from trajopt.audit import audit
     from trajopt.contact import CONTACT_MODELS
-    from trajopt.library import solve_from_library
+    from trajopt.library import LIBRARY_CONTACT_SCHEDULE, solve_from_library
     from trajopt.problem import Problem
-    from trajopt.solve import SOLVER_CACHE, solve
+    from trajopt.solve import CONTACT_SCHEDULES, SOLVER_CACHE, solve
 
     def summary(runs):
         first = runs[0][0]
         verdict = audit(first.trajectory) if first.trajectory is not None else None
         return {**summarize_runs(runs), "audit_passed": verdict["passed"] if verdict else None,
-                "audit_failed_checks": verdict["failed_checks"] if verdict else None}
+                "audit_failed_checks": verdict["failed_checks"] if verdict else None,
+                "contact_schedule": first.trajectory.meta.get("contact_schedule") if first.trajectory else None}
 
     rows = []
     for robot in robots:
@@ -307,12 +311,20 @@ def bench_library(repeats: int, robots, contacts=None, baseline_repeats: int = 1
                 library, built = build_library(robot, contact, Path(folder))
                 warm = [_timed(lambda: solve_from_library(Problem.for_task(robot, contact=contact), library,
                                                           max_wall_time=600)) for _ in range(repeats)]
+                # the other contact-schedule modes of a hard restart, the same library and solvers
+                others = {mode: [_timed(lambda: solve_from_library(Problem.for_task(robot, contact=contact), library,
+                                                                   max_wall_time=600, contact_schedule=mode))
+                                 for _ in range(repeats)]
+                          for mode in CONTACT_SCHEDULES if mode != LIBRARY_CONTACT_SCHEDULE and schedules
+                          and Problem.for_task(robot, contact=contact).contact.hard}
                 start = warm[0][0].trajectory.meta.get("warm_start_from") if warm[0][0].trajectory else None
                 row = {"robot": robot, "contact": contact, "repeats": repeats, "baseline_repeats": baseline_repeats,
                        "cold": summary(cold),
                        "library": {**summary(warm), "started_from": start,
                                    "build_reused": all(r.trajectory.meta.get("build_reused") for r, _, _ in warm
                                                        if r.trajectory is not None)},
+                       "library_schedule": LIBRARY_CONTACT_SCHEDULE,
+                       "library_schedules": {mode: summary(runs) for mode, runs in others.items()},
                        "library_tasks": built}
                 row["cpu_ratio_library_over_cold"] = row["library"]["cpu_s"] / row["cold"]["cpu_s"]
                 rows.append(row)
@@ -369,6 +381,72 @@ def bench_library_random(n: int, robots, tol: float = 0.02) -> list[dict]:
                "library_plans": sum(g["success"] for g in grid), "library_build_cpu_s": sum(g["cpu_s"] for g in grid)}
         rows.append(row)
         print(_fmt(row), flush=True)
+    return rows
+
+
+def bench_library_schedule(n: int, robots, contacts=("hard_noslip", "hard_coulomb"), tol: float = 0.02) -> list[dict]:
+    """Hard contacts: the seeded random tasks (``random_tasks``) from the nearest plan of a grid
+    library (``LIBRARY_GRIDS``, solved from nothing first), each restarted twice in one process
+    from the same neighbour: holding its contact schedule (``solve(contact_schedule="full")``,
+    the library default) and restarting the full NLP (``"free"``, the library before it).
+    Per task: success (converged within ``tol`` of the goal), iterations, wall / CPU s, which
+    schedule the plan was solved on (a held schedule that fails falls back to the full
+    restart), and the cost of the held plan over the full restart's."""
+    import tempfile
+
+    from trajopt.library import PlanLibrary, solve_from_library
+    from trajopt.problem import Problem
+    from trajopt.solve import SOLVER_CACHE, solve
+
+    rows = []
+    for robot, contact in itertools.product(robots, contacts):
+        SOLVER_CACHE.clear()
+        with tempfile.TemporaryDirectory(prefix=f"schedule_{robot}_") as folder:
+            goals, heights = LIBRARY_GRIDS[robot]
+            grid = []
+            for i, (goal, height) in enumerate(itertools.product(goals, heights)):
+                r, wall, cpu = _timed(lambda: solve(Problem.for_task(robot, contact=contact, goal=goal,
+                                                                     initial_height=height),
+                                                    shared_build=True, max_wall_time=600))
+                grid.append({"goal": goal, "initial_height": height, "success": r.success, "cpu_s": cpu})
+                if r.success:
+                    r.trajectory.save(Path(folder) / f"grid_{i}.npz")
+            library = PlanLibrary(folder)
+            tasks = []
+            for i, kw in enumerate(random_tasks(robot, n)):
+                task = {"task": kw}
+                for mode in ("full", "free"):
+                    r, wall, cpu = _timed(lambda: solve_from_library(Problem.for_task(robot, contact=contact, **kw),
+                                                                     library, max_wall_time=600,
+                                                                     contact_schedule=mode))
+                    task[mode] = {"success": bool(r.success and r.goal_error_m <= tol), "iterations": r.iterations,
+                                  "wall_s": wall, "cpu_s": cpu, "cost": r.cost if np.isfinite(r.cost) else None,
+                                  "schedule": r.trajectory.meta.get("contact_schedule") if r.trajectory else None}
+                held, free = task["full"], task["free"]
+                if held["success"] and free["success"]:
+                    task["cost_ratio"] = held["cost"] / free["cost"]
+                tasks.append(task)
+                print(f"  {robot} {contact} task {i:2d} {kw}: held {'ok' if held['success'] else 'FAIL'} "
+                      f"({held['schedule']}) {held['iterations']} it {held['wall_s']:.2f}s; full restart "
+                      f"{'ok' if free['success'] else 'FAIL'} {free['iterations']} it {free['wall_s']:.2f}s; "
+                      f"cost ratio {task.get('cost_ratio', float('nan')):.4f}", flush=True)
+        ratios = [t["cost_ratio"] for t in tasks if "cost_ratio" in t]
+        row = {"robot": robot, "contact": contact, "scheme": "hermite_simpson", "tasks": n,
+               "library_plans": sum(g["success"] for g in grid), "library_build_cpu_s": sum(g["cpu_s"] for g in grid)}
+        for mode in ("full", "free"):
+            runs = [t[mode] for t in tasks]
+            row[mode] = {"solved": sum(r["success"] for r in runs),
+                         "median_wall_s": statistics.median(r["wall_s"] for r in runs),
+                         "max_wall_s": max(r["wall_s"] for r in runs),
+                         "median_cpu_s": statistics.median(r["cpu_s"] for r in runs),
+                         "median_iterations": statistics.median(r["iterations"] for r in runs)}
+        row["full"]["held"] = sum(t["full"]["schedule"] == "full" for t in tasks)
+        row["cost_ratio_median"] = statistics.median(ratios) if ratios else None
+        row["cost_ratio_min"] = min(ratios) if ratios else None
+        row["cost_ratio_max"] = max(ratios) if ratios else None
+        row["task_rows"] = tasks
+        rows.append(row)
+        print(json.dumps({k: v for k, v in row.items() if k != "task_rows"}), flush=True)
     return rows
 
 
@@ -445,7 +523,7 @@ def main(argv=None) -> int:
 
     parser = argparse.ArgumentParser(prog="python -m benchmarks.bench_planner")
     parser.add_argument("what", choices=["schemes", "contacts", "random", "scaling", "mx", "baseline", "tasks",
-                                         "library", "library-random", "all"])
+                                         "library", "library-random", "library-schedule", "all"])
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--baseline-repeats", type=int, default=1,
                         help="library: runs of each default task from nothing (a hard 3D cell takes minutes)")
@@ -474,6 +552,9 @@ def main(argv=None) -> int:
         out["library"] = bench_library(args.repeats, args.robots, args.contacts, args.baseline_repeats)
     if args.what in ("library-random", "all"):
         out["library_random"] = bench_library_random(args.tasks, args.robots)
+    if args.what in ("library-schedule", "all"):
+        out["library_schedule"] = bench_library_schedule(args.tasks, args.robots,
+                                                         args.contacts or ("hard_noslip", "hard_coulomb"))
     if args.what in ("tasks", "all"):
         out["tasks"] = bench_tasks(max(1, min(args.repeats, 3)), args.schemes, args.contacts or ("soft",), args.robots)
     if args.what in ("scaling", "all"):
