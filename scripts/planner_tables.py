@@ -4,6 +4,7 @@
     python scripts/planner_tables.py ideas IDEAS.json --measured "..." [--out docs/results/planner_ideas.json]
     python scripts/planner_tables.py library BENCH.json [...] --measured "..."          # planner_library.json
     python scripts/planner_tables.py library-random BENCH.json --measured "..."         # random_tasks_library.json
+    python scripts/planner_tables.py library-schedule BENCH.json [...] --measured "..." # library_schedule.json
     python scripts/planner_tables.py library-starts STARTS.json [...] --measured "..."  # planner_library_starts.json
     python scripts/planner_tables.py blas IDEAS.json --measured "..."                   # planner_blas.json
 
@@ -152,6 +153,13 @@ def _repeats(rows: list[dict], key: str) -> str:
     return " / ".join(f"{n} ({', '.join(robots)})" for n, robots in sorted(by_count.items(), reverse=True))
 
 
+def _mode(cell: dict | None) -> str:
+    """'wall s / iterations' of a library restart in another contact-schedule mode, or '-'."""
+    if not cell:
+        return "-"
+    return f"{_seconds(cell['wall_s'])} / {cell['iterations']:.0f}"
+
+
 def library(benches: list[dict], measured: str, env: dict) -> dict:
     rows = _cells(benches, "library")
     out = []
@@ -159,10 +167,12 @@ def library(benches: list[dict], measured: str, env: dict) -> dict:
         cold, lib = r["cold"], r["library"]
         target = TARGETS_S[(r["robot"], r["contact"])]
         start = lib.get("started_from") or {}
+        others = r.get("library_schedules") or {}
         out.append([r["robot"], r["contact"], f"{target:g}", f"{cold['cpu_s']:.1f} / {cold['wall_s']:.1f}",
                     f"{cold['iterations']:.0f}", f"{cold['cost']:.2f}", _verdict(cold),
                     f"**{_seconds(lib['cpu_s'])} / {_seconds(lib['wall_s'])}**", f"{lib['iterations']:.0f}", f"{lib['cost']:.2f}",
-                    _verdict(lib), f"{start.get('contact', '-')} plan, goal {start.get('goal', '-')}",
+                    _verdict(lib), lib.get("contact_schedule") or "-", _mode(others.get("stance")), _mode(others.get("free")),
+                    f"{start.get('contact', '-')} plan, goal {start.get('goal', '-')}",
                     f"{r['cpu_ratio_library_over_cold']:.2f}"])
     loads = [x for b in benches for x in _loads(b)]
     return {
@@ -178,10 +188,47 @@ def library(benches: list[dict], measured: str, env: dict) -> dict:
                   "(bench_planner.LIBRARY_GOALS, the default goal left out, solved first from nothing), with the "
                   f"solvers already built in the process (solve(shared_build=True)); median of {_repeats(rows, 'repeats')}; "
                   "time of the whole "
-                  "call (transcription, cache look-up, loading the plan, the solve). Audit: trajopt.audit on the "
-                  "first plan."),
+                  "call (transcription, cache look-up, loading the plan, the solve). Schedule: what of the "
+                  "neighbour's contact schedule the hard restart held (solve(contact_schedule=...), the library's "
+                  "default 'full'); stance only and free (the full complementarity NLP restarted, the library "
+                  "before 2026-12-25): the same restart in those modes, same run, wall s / iterations, median. "
+                  "Audit: trajopt.audit on the first plan."),
         "columns": ["robot", "contact", "target [s]", "from nothing CPU / wall [s]", "iterations", "cost", "audit",
-                    "library CPU / wall [s]", "iterations", "cost", "audit", "started from", "CPU library / nothing"],
+                    "library CPU / wall [s]", "iterations", "cost", "audit", "schedule", "stance only",
+                    "free restart", "started from", "CPU library / nothing"],
+        "rows": out,
+    }
+
+
+def library_schedule(benches: list[dict], measured: str, env: dict) -> dict:
+    """``bench_planner library-schedule --json`` files: one row per robot and hard contact."""
+    rows = [r for b in benches for r in b["library_schedule"]]
+    rows.sort(key=lambda r: (ROBOT_ORDER.index(r["robot"]), r["contact"]))
+    out = []
+    for r in rows:
+        held, free = r["full"], r["free"]
+        ratios = ("-" if r["cost_ratio_median"] is None else
+                  f"{r['cost_ratio_median']:.4f} ({r['cost_ratio_min']:.3f}-{r['cost_ratio_max']:.3f})")
+        out.append([r["robot"], r["contact"], str(r["tasks"]), f"**{held['solved']}/{r['tasks']}**",
+                    f"{held['held']}/{r['tasks']}", f"**{_seconds(held['median_wall_s'])}** / {_seconds(held['max_wall_s'])}",
+                    f"{held['median_iterations']:.0f}", f"{free['solved']}/{r['tasks']}",
+                    f"{_seconds(free['median_wall_s'])} / {_seconds(free['max_wall_s'])}", f"{free['median_iterations']:.0f}",
+                    ratios, f"{r['library_plans']} plans, {r['library_build_cpu_s']:.0f} s CPU"])
+    loads = [x for b in benches for x in _loads(b)]
+    return {
+        "title": "Hard random tasks from a plan library: the neighbour's contact schedule held, against the full restart (Hermite-Simpson)",
+        "source": table_source(f"python -m benchmarks.bench_planner library-schedule --tasks {_repeats(rows, 'tasks')} --json F "
+                               "(per robot group, side by side)", measured, env, _load_note(loads)),
+        "notes": ("The seeded task sets of bench_planner random with a hard contact model; each task from the nearest "
+                  "plan of a grid library (bench_planner.LIBRARY_GRIDS, solved first from nothing), restarted from its "
+                  "primal-dual point twice in one process: holding its contact schedule (contact_schedule='full', the "
+                  "library's default; 'held': the plan was solved on it, the others fell back to the full restart) and "
+                  "restarting the full complementarity NLP ('free'). Solved: converged within 2 cm of the goal. Wall s "
+                  "of the whole call, median / slowest. Cost ratio: held over free, median (smallest-largest) over the "
+                  "tasks both solved."),
+        "columns": ["robot", "contact", "tasks", "held: solved", "held", "wall [s] median / slowest", "iterations",
+                    "free restart: solved", "wall [s] median / slowest", "iterations", "cost held / free",
+                    "library"],
         "rows": out,
     }
 
@@ -265,7 +312,8 @@ def library_starts(benches: list[dict], measured: str, env: dict) -> dict:
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="python scripts/planner_tables.py")
-    parser.add_argument("what", choices=["baseline", "ideas", "library", "library-random", "library-starts", "blas"])
+    parser.add_argument("what", choices=["baseline", "ideas", "library", "library-random", "library-schedule",
+                                         "library-starts", "blas"])
     parser.add_argument("inputs", nargs="+")
     parser.add_argument("--measured", required=True, help="when and on which commit the benchmark ran")
     parser.add_argument("--out", default=None)
@@ -279,6 +327,8 @@ def main(argv=None) -> int:
         table, out = library(benches, args.measured, env), args.out or "docs/results/planner_library.json"
     elif args.what == "library-random":
         table, out = library_random(benches, args.measured, env), args.out or "docs/results/random_tasks_library.json"
+    elif args.what == "library-schedule":
+        table, out = library_schedule(benches, args.measured, env), args.out or "docs/results/library_schedule.json"
     elif args.what == "blas":
         table, out = blas(benches[0], args.measured, env), args.out or "docs/results/planner_blas.json"
     elif args.what == "library-starts":
