@@ -116,3 +116,20 @@ def test_the_command_line_restarts_a_library_plan_on_its_schedule(restarts, tmp_
     assert held["warm_start_from"]["file"] == "coulomb_0.9.npz"
     assert held["iterations"] < free["iterations"]
     assert held["max_complementarity"] <= 1e-6 + 1e-8
+
+
+def test_a_held_schedule_that_does_not_converge_hands_over_to_the_full_restart(restarts, monkeypatch):
+    """Capped at one iteration the held try fails; the full NLP is then restarted from the
+    neighbour's point and gives the free restart's plan, the try's iteration counted."""
+    import trajopt.solve as solve_module
+    from trajopt.problem import Problem
+
+    monkeypatch.setattr(solve_module, "SCHEDULE_MAX_ITER", 1)
+    r = solve_module.solve(Problem.for_task(ROBOT, contact=CONTACT, goal=[1.0]), warm_start=restarts["source"].trajectory,
+                           warm_duals=True, shared_build=True, contact_schedule="full")
+    free = restarts["free"]
+    assert r.success and r.trajectory.meta["contact_schedule"] == "free"
+    assert r.stages[0] == {"schedule": "full", "eps": 1e-6, "status": "Maximum_Iterations_Exceeded",
+                           "iterations": 1, "success": False}
+    assert r.iterations == 1 + free.iterations
+    assert abs(r.cost - free.cost) <= 1e-9 * abs(free.cost)

@@ -72,6 +72,10 @@ CONTACT_SCHEDULES = ("free", "stance", "full")
 #: a plan solved on a fixed contact schedule is kept if it meets every bound of the full NLP
 #: within this (scaled units; IPOPT's own bound relaxation leaves ~1e-8)
 SCHEDULE_TOLERANCE = 1e-7
+#: iteration cap of the try on a held contact schedule before the full restart takes over (held
+#: solves that converged took 29-150 iterations on the default and random tasks; a schedule the
+#: task cannot keep ran 600 before IPOPT gave up, measured on the planar hop's random tasks)
+SCHEDULE_MAX_ITER = 200
 
 
 @dataclass
@@ -265,8 +269,8 @@ def solve(problem: Problem, scheme: str = "hermite_simpson", solver: str = "ipop
             stance and flight held by bounds at every point (``Transcription.schedule_bounds``:
             Φ = 0 or λ_n = 0; Coulomb's sticking and sliding stay complementarity), ``full``
             holds sticking and sliding too (a smooth NLP without complementarity). If that
-            converges to a point of the full NLP (every bound within ``SCHEDULE_TOLERANCE``) it is
-            the plan, a local optimum for the warm plan's contact sequence (stage ``schedule``);
+            converges within ``SCHEDULE_MAX_ITER`` iterations to a point of the full NLP (every
+            bound within ``SCHEDULE_TOLERANCE``) it is the plan, a local optimum for the warm plan's contact sequence (stage ``schedule``);
             otherwise the full NLP is restarted from the warm point, its iterations added.
         shared_build: transcribe with the goal as an NLP parameter and take the IPOPT solvers
             from ``SOLVER_CACHE``, building them on first use: a batch of tasks that differ in
@@ -359,14 +363,19 @@ def solve(problem: Problem, scheme: str = "hermite_simpson", solver: str = "ipop
             restart = dict(sorted((restart_options or {}).items()))
             name = "nlp_warm" + (f"_{hashlib.sha256(repr(restart).encode()).hexdigest()[:12]}" if restart else "")
             warm_solver = build(name, {**opts, **WARM_START_OPTIONS, **restart, **shared})
+        held_solver = None
+        if contact_schedule != "free" and dual_start and needs_homotopy and warm_solver is not None:
+            cap = min(max_iter, SCHEDULE_MAX_ITER)
+            held_solver = build(f"{name}_held{cap}", {**opts, **WARM_START_OPTIONS, **restart, **shared,
+                                                      "ipopt.max_iter": cap})
         build_s = time.perf_counter() - t_build
         stages, iterations, t0, cpu0 = [], 0, time.perf_counter(), time.process_time()
         sol, stats = None, {}
         schedule_used = None
         if dual_start and needs_homotopy:
             schedule_used = "free"
-        if contact_schedule != "free" and dual_start and needs_homotopy and warm_solver is not None:
-            fixed, it, status = _solve_fixed_schedule(tr, nlp_solver, warm_solver, w0, lam_x, lam_g,
+        if held_solver is not None:
+            fixed, it, status = _solve_fixed_schedule(tr, nlp_solver, held_solver, w0, lam_x, lam_g,
                                                       tr.parameter_values(eps_final, pc0),
                                                       friction=contact_schedule == "full")
             iterations += it
