@@ -9,8 +9,10 @@ solves ``bench_planner.LIBRARY_GOALS`` from nothing into a plan library (the sol
 once, ``solve(shared_build=True)``), then the default task from that library in each way below,
 ``repeats`` times each, in one process:
 
-* ``primal-dual`` — the default: the neighbour's NLP point and multipliers, a hard plan at its
-  last ε (``warm_duals``).
+* ``primal-dual`` — the neighbour's NLP point and multipliers, a hard plan at its last ε
+  (``warm_duals``); a hard restart holds as much of the neighbour's contact schedule as
+  ``--contact-schedule`` says (default ``free``: none, the full restart the table was measured
+  with; the library's own default is ``full``, ``bench_planner library``).
 * ``states`` — the neighbour's states, controls and forces alone (no NLP arrays), a hard plan
   through ``LIBRARY_EPS_SCHEDULE``.
 * ``ipopt <option>`` — the primal-dual start with IPOPT options over
@@ -63,7 +65,8 @@ def _summary(runs) -> dict:
             "cost": first.cost if np.isfinite(first.cost) else None, "status": first.status}
 
 
-def bench_cell(robot: str, contact: str, repeats: int, ways=WAYS, options=tuple(OPTION_VARIANTS)) -> list[dict]:
+def bench_cell(robot: str, contact: str, repeats: int, ways=WAYS, options=tuple(OPTION_VARIANTS),
+               contact_schedule: str = "free") -> list[dict]:
     from benchmarks.bench_planner import _timed, build_library
     from trajopt.library import LIBRARY_EPS_SCHEDULE, solve_from_library
     from trajopt.problem import Problem
@@ -71,6 +74,7 @@ def bench_cell(robot: str, contact: str, repeats: int, ways=WAYS, options=tuple(
     from trajopt.trajectory import Trajectory
 
     hard = Problem.for_task(robot, contact=contact).contact.hard
+    restart_kw = {"max_wall_time": 600, "contact_schedule": contact_schedule}  # every library restart
     task = lambda **kw: Problem.for_task(robot, contact=contact, **kw)  # noqa: E731
     rows = []
 
@@ -87,8 +91,8 @@ def bench_cell(robot: str, contact: str, repeats: int, ways=WAYS, options=tuple(
         (Path(tmp) / "final").mkdir()
         library, built = build_library(robot, contact, Path(tmp) / "final", max_wall_time=900)
         entry = library.nearest(task(), "hermite_simpson")
-        solve_from_library(task(), library, max_wall_time=600)  # builds the warm solver: not timed
-        base = record("primal-dual", [_timed(lambda: solve_from_library(task(), library, max_wall_time=600))
+        solve_from_library(task(), library, **restart_kw)  # builds the warm solver: not timed
+        base = record("primal-dual", [_timed(lambda: solve_from_library(task(), library, **restart_kw))
                                       for _ in range(repeats)], library_tasks=built)
 
         def states_only():
@@ -101,8 +105,8 @@ def bench_cell(robot: str, contact: str, repeats: int, ways=WAYS, options=tuple(
 
         for name in (options if "ipopt" in ways else ()):  # a restart solver of its own per variant
             extra = {"restart_options": OPTION_VARIANTS[name]}
-            solve_from_library(task(), library, max_wall_time=600, **extra)  # its build: not timed
-            record(f"ipopt {name}", [_timed(lambda: solve_from_library(task(), library, max_wall_time=600, **extra))
+            solve_from_library(task(), library, **restart_kw, **extra)  # its build: not timed
+            record(f"ipopt {name}", [_timed(lambda: solve_from_library(task(), library, **restart_kw, **extra))
                                      for _ in range(repeats)], base)
 
         goal_from, goal_to = np.asarray(entry.goal, float), np.asarray(task().meta["goal"], float)
@@ -112,7 +116,7 @@ def bench_cell(robot: str, contact: str, repeats: int, ways=WAYS, options=tuple(
             plan, stages = Trajectory.load(entry.path), []
             for k in range(1, steps + 1):
                 goal = (goal_from + (goal_to - goal_from) * k / steps).tolist()
-                result = solve(task(goal=goal), warm_start=plan, shared_build=True, warm_duals=True, max_wall_time=600)
+                result = solve(task(goal=goal), warm_start=plan, shared_build=True, warm_duals=True, **restart_kw)
                 stages += result.stages
                 if not result.success:
                     break
@@ -124,7 +128,7 @@ def bench_cell(robot: str, contact: str, repeats: int, ways=WAYS, options=tuple(
         if hard and "eps-plans" in ways:
             (Path(tmp) / "eps").mkdir()
             loose, built_loose = build_library(robot, contact, Path(tmp) / "eps", max_wall_time=900, eps_final=1e-4)
-            record("eps 1e-4 plans", [_timed(lambda: solve_from_library(task(), loose, max_wall_time=600,
+            record("eps 1e-4 plans", [_timed(lambda: solve_from_library(task(), loose, **restart_kw,
                                                                         eps_schedule=(1e-4,)))
                                       for _ in range(repeats)], base, library_tasks=built_loose)
         if hard and "elastic" in ways:
@@ -145,6 +149,10 @@ def main(argv=None) -> int:
     parser.add_argument("--options", nargs="+", default=list(OPTION_VARIANTS), choices=list(OPTION_VARIANTS),
                         metavar="OPTION", help="ipopt group: which of OPTION_VARIANTS (default: all)")
     parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--contact-schedule", default="free", choices=["free", "stance", "full"],
+                        help="what of the neighbour's contact schedule a hard primal-dual restart holds "
+                             "(solve(contact_schedule=...)); 'free', the setting of the published table, is the "
+                             "full restart (the library's default is 'full')")
     parser.add_argument("--json", default=None, help="also write the figures to this JSON file")
     args = parser.parse_args(argv)
     import assets
@@ -160,7 +168,7 @@ def main(argv=None) -> int:
         cells.append((robot, contact))
     if args.repeats < 1:
         parser.error(f"--repeats must be at least 1, got {args.repeats}")
-    out = {"machine": machine(), "starts": [row for robot, contact in cells for row in bench_cell(robot, contact, args.repeats, args.ways, args.options)]}
+    out = {"machine": machine(), "starts": [row for robot, contact in cells for row in bench_cell(robot, contact, args.repeats, args.ways, args.options, args.contact_schedule)]}
     return finish(out, args.json)
 
 
