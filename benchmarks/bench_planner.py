@@ -275,6 +275,25 @@ def build_library(robot: str, contact: str, folder: Path, max_wall_time: float =
     return PlanLibrary(folder), built
 
 
+def build_grid_library(robot: str, contact: str, folder: Path, max_wall_time: float):
+    """Solve the tasks of ``LIBRARY_GRIDS[robot]`` (goals × start heights) from nothing into
+    ``folder``, the solvers built once (``solve(shared_build=True)``); the ``PlanLibrary`` and
+    one row per task (goal, start height, success, CPU s)."""
+    from trajopt.library import PlanLibrary
+    from trajopt.problem import Problem
+    from trajopt.solve import solve
+
+    goals, heights = LIBRARY_GRIDS[robot]
+    grid = []
+    for i, (goal, height) in enumerate(itertools.product(goals, heights)):
+        r, _, cpu = _timed(lambda: solve(Problem.for_task(robot, contact=contact, goal=goal, initial_height=height),
+                                         shared_build=True, max_wall_time=max_wall_time))
+        grid.append({"goal": goal, "initial_height": height, "success": r.success, "cpu_s": cpu})
+        if r.success:
+            r.trajectory.save(Path(folder) / f"grid_{i}.npz")
+    return PlanLibrary(folder), grid
+
+
 def bench_library(repeats: int, robots, contacts=None, baseline_repeats: int = 1, schedules: bool = True) -> list[dict]:
     """Library mode against the default, per robot × contact model (HS, the task's N), in one
     process: the default task solved from nothing (``baseline_repeats``, the times of
@@ -312,11 +331,11 @@ def bench_library(repeats: int, robots, contacts=None, baseline_repeats: int = 1
                 warm = [_timed(lambda: solve_from_library(Problem.for_task(robot, contact=contact), library,
                                                           max_wall_time=600)) for _ in range(repeats)]
                 # the other contact-schedule modes of a hard restart, the same library and solvers
+                modes = ([m for m in CONTACT_SCHEDULES if m != LIBRARY_CONTACT_SCHEDULE]
+                         if schedules and Problem.for_task(robot, contact=contact).contact.hard else [])
                 others = {mode: [_timed(lambda: solve_from_library(Problem.for_task(robot, contact=contact), library,
                                                                    max_wall_time=600, contact_schedule=mode))
-                                 for _ in range(repeats)]
-                          for mode in CONTACT_SCHEDULES if mode != LIBRARY_CONTACT_SCHEDULE and schedules
-                          and Problem.for_task(robot, contact=contact).contact.hard}
+                                 for _ in range(repeats)] for mode in modes}
                 start = warm[0][0].trajectory.meta.get("warm_start_from") if warm[0][0].trajectory else None
                 row = {"robot": robot, "contact": contact, "repeats": repeats, "baseline_repeats": baseline_repeats,
                        "cold": summary(cold),
@@ -340,7 +359,7 @@ def bench_library_random(n: int, robots, tol: float = 0.02) -> list[dict]:
     (its own build, no cache): success, CPU and the plan's cost against the library's."""
     import tempfile
 
-    from trajopt.library import PlanLibrary, solve_from_library
+    from trajopt.library import solve_from_library
     from trajopt.problem import Problem
     from trajopt.solve import SOLVER_CACHE, solve
 
@@ -348,15 +367,7 @@ def bench_library_random(n: int, robots, tol: float = 0.02) -> list[dict]:
     for robot in robots:
         SOLVER_CACHE.clear()
         with tempfile.TemporaryDirectory(prefix=f"library_{robot}_") as folder:
-            goals, heights = LIBRARY_GRIDS[robot]
-            grid = []
-            for i, (goal, height) in enumerate(itertools.product(goals, heights)):
-                r, wall, cpu = _timed(lambda: solve_from_library(
-                    Problem.for_task(robot, goal=goal, initial_height=height), None, max_wall_time=300))
-                grid.append({"goal": goal, "initial_height": height, "success": r.success, "cpu_s": cpu})
-                if r.success:
-                    r.trajectory.save(Path(folder) / f"grid_{i}.npz")
-            library = PlanLibrary(folder)
+            library, grid = build_grid_library(robot, "soft", Path(folder), max_wall_time=300)
             outcomes, cpus, cold_ok, cold_cpus, cost_ratios = [], [], [], [], []
             for i, kw in enumerate(random_tasks(robot, n)):
                 r, wall, cpu = _timed(lambda: solve_from_library(Problem.for_task(robot, **kw), library,
@@ -394,24 +405,15 @@ def bench_library_schedule(n: int, robots, contacts=("hard_noslip", "hard_coulom
     restart), and the cost of the held plan over the full restart's."""
     import tempfile
 
-    from trajopt.library import PlanLibrary, solve_from_library
+    from trajopt.library import solve_from_library
     from trajopt.problem import Problem
-    from trajopt.solve import SOLVER_CACHE, solve
+    from trajopt.solve import SOLVER_CACHE
 
     rows = []
     for robot, contact in itertools.product(robots, contacts):
         SOLVER_CACHE.clear()
         with tempfile.TemporaryDirectory(prefix=f"schedule_{robot}_") as folder:
-            goals, heights = LIBRARY_GRIDS[robot]
-            grid = []
-            for i, (goal, height) in enumerate(itertools.product(goals, heights)):
-                r, wall, cpu = _timed(lambda: solve(Problem.for_task(robot, contact=contact, goal=goal,
-                                                                     initial_height=height),
-                                                    shared_build=True, max_wall_time=600))
-                grid.append({"goal": goal, "initial_height": height, "success": r.success, "cpu_s": cpu})
-                if r.success:
-                    r.trajectory.save(Path(folder) / f"grid_{i}.npz")
-            library = PlanLibrary(folder)
+            library, grid = build_grid_library(robot, contact, Path(folder), max_wall_time=600)
             tasks = []
             for i, kw in enumerate(random_tasks(robot, n)):
                 task = {"task": kw}

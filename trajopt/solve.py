@@ -364,16 +364,14 @@ def solve(problem: Problem, scheme: str = "hermite_simpson", solver: str = "ipop
             name = "nlp_warm" + (f"_{hashlib.sha256(repr(restart).encode()).hexdigest()[:12]}" if restart else "")
             warm_solver = build(name, {**opts, **WARM_START_OPTIONS, **restart, **shared})
         held_solver = None
-        if contact_schedule != "free" and dual_start and needs_homotopy and warm_solver is not None:
+        if contact_schedule != "free" and dual_start and needs_homotopy:  # dual_start: warm_solver is built
             cap = min(max_iter, SCHEDULE_MAX_ITER)
             held_solver = build(f"{name}_held{cap}", {**opts, **WARM_START_OPTIONS, **restart, **shared,
                                                       "ipopt.max_iter": cap})
         build_s = time.perf_counter() - t_build
         stages, iterations, t0, cpu0 = [], 0, time.perf_counter(), time.process_time()
         sol, stats = None, {}
-        schedule_used = None
-        if dual_start and needs_homotopy:
-            schedule_used = "free"
+        schedule_used = "free" if dual_start and needs_homotopy else None
         if held_solver is not None:
             fixed, it, status = _solve_fixed_schedule(tr, nlp_solver, held_solver, w0, lam_x, lam_g,
                                                       tr.parameter_values(eps_final, pc0),
@@ -501,14 +499,14 @@ def solve(problem: Problem, scheme: str = "hermite_simpson", solver: str = "ipop
                        converged=converged, failure=failure)
 
 
-def _solve_fixed_schedule(tr: Transcription, nlp_solver, warm_solver, y, lam_x, lam_g, p, friction=True):
+def _solve_fixed_schedule(tr: Transcription, nlp_solver, held_solver, y, lam_x, lam_g, p, friction=True):
     """One IPOPT restart from (y, λ) with y's contact schedule fixed by bounds (see
     ``solve(contact_schedule=...)``): (the solution dict or None, iterations, status).
     None unless IPOPT converged and the point meets the full NLP's bounds."""
     g = np.asarray(nlp_solver.get_function("nlp_g")(y, p)).ravel()
     lbx, ubx, lbg, ubg, _ = tr.schedule_bounds(np.asarray(y).ravel(), g, friction)
-    sol = warm_solver(x0=y, lam_x0=lam_x, lam_g0=lam_g, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg, p=p)
-    stats = warm_solver.stats()
+    sol = held_solver(x0=y, lam_x0=lam_x, lam_g0=lam_g, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg, p=p)
+    stats = held_solver.stats()
     it, status = int(stats.get("iter_count", 0)), str(stats.get("return_status", "?"))
     if not stats.get("success", False):
         return None, it, status

@@ -124,7 +124,7 @@ class Transcription:
         self._g_kind = []
         # where each point's contact rows sit in g, and each tie's rows (schedule_bounds)
         self.point_rows: list[tuple[_Block, int, int]] = []  # (point, first inequality row, first product row)
-        self.tie_rows: list[tuple[int, tuple, _Block]] = []  # (first row, the 2 gap points, force point)
+        self.tie_rows: list[tuple[tuple, _Block]] = []  # (the 2 gap points, force point) per tie
         self.eps = self.sym.sym("eps")
         # the contact model's parameters (soft: f0, κ), set per solve stage; unpack and the
         # initial guess use pc_value, the values of the stage that produced the solution
@@ -214,14 +214,17 @@ class Transcription:
         d0, d1 = uc - u0, u1 - uc
         return (ca.dot(Rr * d0, d0) + ca.dot(Rr * d1, d1)) / (h / 2)
 
+    def _node_tie_points(self, k):
+        """((neighbour nodes), (midpoints of its two intervals)) whose gaps node k's force is tied
+        to (an end node uses its one neighbour twice)."""
+        N = len(self.nodes)
+        return ((self.nodes[max(k - 1, 0)], self.nodes[min(k + 1, N - 1)]),
+                (self.mids[max(k - 1, 0)], self.mids[min(k, N - 2)]))
+
     def _node_tie(self, w, k, b):
-        """Products of node k's normal force with the gaps at its neighbour nodes and at the
-        midpoints of its two intervals (an end node uses its one neighbour twice)."""
-        N, nv = len(self.nodes), self.nv
-        before, after = self.nodes[max(k - 1, 0)], self.nodes[min(k + 1, N - 1)]
-        m0, m1 = self.mids[max(k - 1, 0)], self.mids[min(k, N - 2)]
-        return ca.vertcat(self._tie(w[before.x][:nv], w[after.x][:nv], w[b.z]),
-                          self._tie(w[m0.x][:nv], w[m1.x][:nv], w[b.z]))
+        """Products of node k's normal force with the gaps at its ``_node_tie_points``."""
+        nv = self.nv
+        return ca.vertcat(*[self._tie(w[p0.x][:nv], w[p1.x][:nv], w[b.z]) for p0, p1 in self._node_tie_points(k)])
 
     def _var(self, name, n, lb, ub, scale=1.0) -> slice:
         """Append n decision variables y = value / scale; returns their index range."""
@@ -325,7 +328,7 @@ class Transcription:
                     add_point_constraints(mid)
                     if self._tie is not None:
                         tie = self._tie(w[b0.x][: self.nv], w[b1.x][: self.nv], w[mid.z])
-                        self.tie_rows.append((self._n_g, (b0, b1), mid))
+                        self.tie_rows.append(((b0, b1), mid))
                         if self.mode == "relaxed":
                             self._con(tie - self.eps, -np.inf, 0.0, "complementarity")
                         else:
@@ -348,9 +351,7 @@ class Transcription:
         if self.tie_nodes:  # a node's force needs the foot on the ground at its neighbour nodes too
             for k, b in enumerate(self.nodes):
                 tie = self._node_tie(w, k, b)
-                N = len(self.nodes)
-                self.tie_rows += [(self._n_g, (self.nodes[max(k - 1, 0)], self.nodes[min(k + 1, N - 1)]), b),
-                                  (self._n_g + self.n_tie, (self.mids[max(k - 1, 0)], self.mids[min(k, N - 2)]), b)]
+                self.tie_rows += [(points, b) for points in self._node_tie_points(k)]
                 slack = self.eps if self.mode == "relaxed" else w[self.node_tie_slacks[k]]
                 self._con(tie - slack, -np.inf, 0.0, "complementarity")
         if p.variable_dt and p.fixed_duration:
@@ -394,7 +395,7 @@ class Transcription:
                 lbx[b.z.start + j] = ubx[b.z.start + j] = 0.0
             for r in keep:
                 ubg[p0 + r], dropped[p0 + r] = self.ubg[p0 + r], False
-        for r0, gap_points, fb in self.tie_rows:
+        for gap_points, fb in self.tie_rows:
             for i in range(self.problem.robot.nc):
                 jn = fb.z.start + i * c.per_contact  # this point's normal force λ_n / W
                 for gp in gap_points:
